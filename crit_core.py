@@ -1,0 +1,331 @@
+"""crit_core: the criticality regularizer for recurrent policies, in one file.
+
+The method (Wang et al., "critical-state recurrent policies"; formulas fixed by SPEC.md):
+
+1. The policy's memory is a residual RNN, an Euler step of dh/dt = tanh(W h + U x + b):
+       h[t+1] = h[t] + dt * tanh(W h[t] + U x[t+1] + b)
+   ``W[i, j]`` multiplies ``h[j]`` into unit ``i`` (PyTorch's layout); every formula below
+   uses W as stored, no transpose.
+2. A soft adjacency ``A = S * sigmoid(amp * (W**2 - bias**2))`` (S = 1 - I) reads ``A[i, j]``
+   as an edge i->j. From A and its complement we count, with four N x N matrix products,
+   four three-node motifs (triads 111U, 111D, 120U, 120D) that contain a mutual pair i<->j.
+   ``motif_loss`` pushes their proportions to a target (0.1 each by default).
+3. Theorem 2: with negative self-weights, the 2x2 block of a mutual pair is at the edge of
+   stability exactly when ``w_ij w_ji = w_ii w_jj``. ``criticality_loss`` is the squared
+   violation of that identity, weighted by how many critical motifs each pair sits in.
+4. Diagnostics: proportions, losses, the mean violation, spectra of W and of the residual
+   map's Jacobian ``I + dt W``, the largest Lyapunov exponent along real trajectories, the
+   hidden-state size, and the Fig. 5 scatter of ``w_ij w_ji`` against ``w_ii w_jj``.
+
+Only torch is needed, so this file can be copied into any codebase.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+MOTIF_IDS = (4, 5, 9, 10)
+"""The paper's motif numbers, in the order of every length-4 tensor returned here."""
+
+INITS = ("default", "meanfield", "esn")
+CELLS = ("residual", "tanh")
+
+
+# --------------------------------------------------------------------------------------
+# 1. The recurrent core
+# --------------------------------------------------------------------------------------
+class ResidualRNN(nn.Module):
+    """Batched recurrent core ``h' = h + dt * tanh(W h + U x + b)`` (paper Eq. 3-4).
+
+    ``cell="tanh"`` gives the plain ``h' = tanh(W h + U x + b)`` for comparison only.
+    Inits (SPEC §1):
+      * ``default``: PyTorch's RNN init, every weight U(-1/sqrt(N), 1/sqrt(N)).
+      * ``meanfield``: W ~ N(0, g^2/N) with g = ``gain`` (1.0, the edge of chaos of a
+        random tanh network); U and b as in ``default``.
+      * ``esn``: echo state network. W and U random and frozen; W is scaled so that
+        rho(W) = ``esn_radius``. For the ``tanh`` cell that is the spectral radius of the
+        map's Jacobian at h = 0. For the residual cell the map's Jacobian is I + dt W, whose
+        spectral radius exceeds 1 for any random W with eigenvalues on both sides of the
+        imaginary axis, so the classic ESN convention rho(W) is used instead.
+    """
+
+    def __init__(self, input_size: int, hidden_size: int = 512, *, dt: float = 1.0,
+                 init: str = "default", cell: str = "residual", gain: float = 1.0,
+                 esn_radius: float = 1.0):
+        super().__init__()
+        if init not in INITS:
+            raise ValueError(f"unknown init {init!r}; choose one of {INITS}")
+        if cell not in CELLS:
+            raise ValueError(f"unknown cell {cell!r}; choose one of {CELLS}")
+        if hidden_size < 3:
+            raise ValueError(f"hidden_size must be >= 3 for three-node motifs, got {hidden_size}")
+        self.input_size, self.hidden_size, self.dt, self.cell = input_size, hidden_size, dt, cell
+        self.init = init
+        bound = 1.0 / math.sqrt(hidden_size)
+        self.weight_hh = nn.Parameter(torch.empty(hidden_size, hidden_size).uniform_(-bound, bound))
+        self.weight_ih = nn.Parameter(torch.empty(hidden_size, input_size).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(hidden_size).uniform_(-bound, bound))
+        with torch.no_grad():
+            if init == "meanfield":
+                self.weight_hh.normal_(0.0, gain / math.sqrt(hidden_size))
+            elif init == "esn":
+                self.weight_hh.mul_(esn_radius / spectral_radius(self.weight_hh))
+                for p in self.parameters():
+                    p.requires_grad_(False)
+
+    @property
+    def W(self) -> torch.Tensor:
+        return self.weight_hh
+
+    def forward(self, x: torch.Tensor, h: torch.Tensor, starts: torch.Tensor | None = None,
+                return_preact: bool = False):
+        """Run a sequence. x: [T, B, input], h: [B, N] state before the first step,
+        starts: [T, B] true where an episode begins at that step (state reset to zero before
+        it). Returns (states [T, B, N], last state [B, N]) and, if asked, pre-activations."""
+        drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
+        W_T = self.weight_hh.T
+        states, preacts = [], []
+        for t in range(x.shape[0]):
+            if starts is not None:
+                h = h * (1.0 - starts[t].to(h.dtype)).unsqueeze(-1)
+            a = torch.addmm(drive[t], h, W_T)
+            h = h + self.dt * torch.tanh(a) if self.cell == "residual" else torch.tanh(a)
+            states.append(h)
+            if return_preact:
+                preacts.append(a)
+        out = (torch.stack(states), h)
+        return out + (torch.stack(preacts),) if return_preact else out
+
+
+# --------------------------------------------------------------------------------------
+# 2. Soft motif counts (Eq. 15-17)
+# --------------------------------------------------------------------------------------
+def soft_adjacency(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """A[i, j] ~ 1 when |W[i, j]| > bias (edge i->j); self-loops excluded (Eq. 15)."""
+    off_diag = 1.0 - torch.eye(W.shape[0], dtype=W.dtype, device=W.device)
+    return off_diag * torch.sigmoid(amp * (W * W - bias * bias))
+
+
+def _pair_masks_and_paths(W: torch.Tensor, amp: float, bias: float):
+    """W3 (mutual pair i<->j) and the four two-step path counts M_k = W1@W0, W2@W0, W1@W2,
+    W2@W1 (third node k completing motif 4, 5, 9, 10). The four products are the whole cost
+    of the method; they are computed once, as one batched product, and shared by counts and
+    criticality."""
+    A = soft_adjacency(W, amp, bias)
+    A_bar = (1.0 - torch.eye(W.shape[0], dtype=W.dtype, device=W.device)) - A
+    W0 = A_bar * A_bar.T  # no edge between i and j
+    W1 = A * A_bar.T  # i->j only
+    W2 = W1.T  # j->i only
+    W3 = A * A.T  # i<->j
+    M = torch.stack((W1, W2, W1, W2)) @ torch.stack((W0, W0, W2, W1))
+    return W3, M
+
+
+def _num_triples(N: int) -> float:
+    return N * (N - 1) * (N - 2) / 6.0
+
+
+def _proportions_from_counts(counts: torch.Tensor, N: int) -> torch.Tensor:
+    # Motifs 9 and 10 are counted once from each end of their mutual pair (SPEC §2).
+    c3 = _num_triples(N)
+    return counts / counts.new_tensor((c3, c3, 2 * c3, 2 * c3))
+
+
+def motif_counts(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """Soft counts (Num4, Num5, Num9, Num10) of Eq. 17, differentiable in W."""
+    W3, M = _pair_masks_and_paths(W, amp, bias)
+    return (W3 * M).sum(dim=(1, 2))
+
+
+def motif_proportions(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """(p4, p5, p9, p10): Num4/C(N,3), Num5/C(N,3), Num9/(2C(N,3)), Num10/(2C(N,3))."""
+    return _proportions_from_counts(motif_counts(W, amp=amp, bias=bias), W.shape[0])
+
+
+def motif_loss(W: torch.Tensor, target: float | torch.Tensor = 0.1, *, amp: float = 1e3,
+               bias: float = 5e-2) -> torch.Tensor:
+    """L_motif = ||p(W) - m*||^2."""
+    return ((motif_proportions(W, amp=amp, bias=bias) - target) ** 2).sum()
+
+
+# --------------------------------------------------------------------------------------
+# 3. Criticality (Theorem 2, Eq. 18)
+# --------------------------------------------------------------------------------------
+def pair_violation(W: torch.Tensor) -> torch.Tensor:
+    """Q[i, j] = (w_ij w_ji - w_ii w_jj)^2: zero where the pair's 2x2 block is critical."""
+    d = torch.diagonal(W)
+    return (W * W.T - torch.outer(d, d)) ** 2
+
+
+def _crit_from_terms(W, W3, M, counts, bias):
+    cri = (pair_violation(W) * W3 * M).sum(dim=(1, 2))  # Cri_4, Cri_5, Cri_9, Cri_10
+    # Normalisation (SPEC §3 leaves it open): divide by the soft motif count (detached, so
+    # the loss cannot shrink by deleting motifs) -> a mean over motifs, independent of N;
+    # and by bias^4, the squared product of two weights sitting just at the edge threshold,
+    # so the loss is dimensionless and O(1) for motifs whose weights are O(bias).
+    loss = cri.sum() / (counts.detach().sum().clamp_min(1e-12) * bias**4)
+    return loss, cri
+
+
+def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """(Cri_4, Cri_5, Cri_9, Cri_10) of Eq. 18, differentiable in W."""
+    W3, M = _pair_masks_and_paths(W, amp, bias)
+    return (pair_violation(W) * W3 * M).sum(dim=(1, 2))
+
+
+def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """L_crit = sum_k Cri_k / (sum_k Num_k * bias^4): mean squared Theorem-2 violation over the
+    soft critical motifs, in units of bias^4. Zero iff w_ij w_ji = w_ii w_jj on every pair that
+    sits in a motif."""
+    W3, M = _pair_masks_and_paths(W, amp, bias)
+    return _crit_from_terms(W, W3, M, (W3 * M).sum(dim=(1, 2)), bias)[0]
+
+
+@dataclass
+class CritConfig:
+    """Criticality regularizer settings (tyro-friendly; every field is a CLI flag)."""
+
+    crit: bool = False
+    """turn the regularizer on (both terms, with the lambdas below)"""
+    lambda_motif: float = 1.0
+    """weight of L_motif (0 = criticality-only ablation)"""
+    lambda_crit: float = 0.1
+    """weight of L_crit (0 = motif-only ablation)"""
+    motif_target: float = 0.1
+    """target proportion m* of each of the four motifs (Table 2)"""
+    motif_amp: float = 1e3
+    """gain of the soft-adjacency sigmoid (Eq. 15)"""
+    motif_bias: float = 5e-2
+    """|w| threshold for an edge in the soft adjacency (Eq. 15)"""
+    reg_every: int = 1
+    """apply the regularizer every k-th minibatch with its weight scaled by k (lazy
+    regularization; k = 1 is exactly Algorithm 1)"""
+
+
+def variant_name(cfg: CritConfig) -> str:
+    """'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations)."""
+    if not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
+        return "vanilla"
+    parts = [n for n, lam in (("motif", cfg.lambda_motif), ("criticality", cfg.lambda_crit)) if lam]
+    return "+".join(parts)
+
+
+def validate_config(cfg: CritConfig) -> None:
+    """Raise ValueError with a one-line message for settings that cannot work."""
+    if cfg.lambda_motif < 0 or cfg.lambda_crit < 0:
+        raise ValueError("lambda_motif and lambda_crit must be >= 0")
+    if cfg.reg_every < 1:
+        raise ValueError(f"reg_every must be >= 1, got {cfg.reg_every}")
+    if cfg.motif_amp <= 0 or cfg.motif_bias <= 0:
+        raise ValueError("motif_amp and motif_bias must be > 0")
+    if not 0.0 <= cfg.motif_target <= 1.0:
+        raise ValueError(f"motif_target is a proportion in [0, 1], got {cfg.motif_target}")
+
+
+def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
+    """The term Algorithm 1 adds to the RL loss, and its cheap statistics.
+
+    Returns (loss, stats): loss = scale * (lambda_motif * L_motif + lambda_crit * L_crit)
+    (scale = k for lazy regularization); stats holds tensors (detached) for logging:
+    ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
+    ``mean_violation`` = sum_k Cri_k / sum_k Num_k (raw, in units of w^4)."""
+    W3, M = _pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
+    counts = (W3 * M).sum(dim=(1, 2))
+    props = _proportions_from_counts(counts, W.shape[0])
+    l_motif = ((props - cfg.motif_target) ** 2).sum()
+    l_crit, cri = _crit_from_terms(W, W3, M, counts, cfg.motif_bias)
+    loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
+    stats = {"proportions": props.detach(), "counts": counts.detach(),
+             "motif_loss": l_motif.detach(), "criticality_loss": l_crit.detach(),
+             "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach()}
+    return loss, stats
+
+
+# --------------------------------------------------------------------------------------
+# 4. Diagnostics (SPEC §4)
+# --------------------------------------------------------------------------------------
+def spectral_radius(M: torch.Tensor) -> float:
+    return torch.linalg.eigvals(M.detach().double()).abs().max().item()
+
+
+def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
+    """rho(I + dt W) (residual map's Jacobian at a fixed point, Fig. 6), max Re eig(W) (0 at
+    the edge of the continuous-time system) and rho(W)."""
+    eig = torch.linalg.eigvals(W.detach().double())
+    return {"rho_I_plus_dtW": (1.0 + dt * eig).abs().max().item(),
+            "max_re_eig_W": eig.real.max().item(), "rho_W": eig.abs().max().item()}
+
+
+@torch.no_grad()
+def lyapunov_exponent(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0,
+                      cell: str = "residual", n_rho: int = 4) -> dict[str, float]:
+    """Largest Lyapunov exponent along real trajectories (Benettin's method).
+
+    preact: [T, B, N] pre-activations a_t = W h + U x + b recorded along B trajectories.
+    A unit tangent vector per trajectory is pushed through the step Jacobians
+    J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or diag(1 - tanh(a_t)^2) W (tanh),
+    renormalised each step; the exponent is the mean log growth per step (averaged over B).
+    Also returns the mean spectral radius of J_t on ``n_rho`` states spread along the path.
+    """
+    W = W.detach().double()
+    gate = 1.0 - torch.tanh(preact.double()) ** 2  # [T, B, N]
+    T, B, N = gate.shape
+    v = torch.nn.functional.normalize(torch.randn(B, N, dtype=W.dtype,
+                                      generator=torch.Generator().manual_seed(0)), dim=1)
+    log_growth = torch.zeros(B, dtype=W.dtype)
+    for t in range(T):
+        Jv = gate[t] * (v @ W.T)
+        Jv = v + dt * Jv if cell == "residual" else Jv
+        norm = Jv.norm(dim=1).clamp_min(1e-300)
+        log_growth += norm.log()
+        v = Jv / norm.unsqueeze(1)
+    eye = torch.eye(N, dtype=W.dtype)
+    rhos = []
+    for t in torch.linspace(0, T - 1, min(n_rho, T)).long().tolist():
+        J = gate[t, 0].unsqueeze(1) * W
+        rhos.append(spectral_radius(eye + dt * J if cell == "residual" else J))
+    return {"lyapunov_max": (log_growth / T).mean().item(), "rho_J_traj": sum(rhos) / len(rhos)}
+
+
+@torch.no_grad()
+def motif_scatter(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2,
+                  max_points: int = 4000) -> tuple[torch.Tensor, torch.Tensor]:
+    """Fig. 5 data: for every mutual pair (i<j, hardened) that sits in at least one critical
+    motif, (w_ij w_ji, w_ii w_jj). At most ``max_points`` pairs, evenly subsampled."""
+    W3, M = _pair_masks_and_paths(W.detach(), amp, bias)
+    in_motif = (W3 > 0.5) & (M.sum(0) > 0.5)
+    i, j = torch.nonzero(torch.triu(in_motif, diagonal=1), as_tuple=True)
+    if len(i) > max_points:
+        keep = torch.linspace(0, len(i) - 1, max_points).long()
+        i, j = i[keep], j[keep]
+    d = torch.diagonal(W)
+    return W[i, j] * W[j, i], d[i] * d[j]
+
+
+@torch.no_grad()
+def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str = "residual",
+                preact: torch.Tensor | None = None,
+                hidden: torch.Tensor | None = None) -> dict[str, float]:
+    """Everything SPEC §4 asks to log, as floats keyed by name (log under ``crit/``):
+    proportions p4..p10 and soft counts, both losses, mean violation, the spectra, and, when
+    recorded trajectories are given, the largest Lyapunov exponent, rho(J_t) on those states
+    and the RMS hidden-state size. Costs a few eigendecompositions: call it at log time."""
+    _, stats = regularizer(W, cfg)
+    out = {}
+    for k, m in enumerate(MOTIF_IDS):
+        out[f"p{m}"] = stats["proportions"][k].item()
+        out[f"num{m}"] = stats["counts"][k].item()
+    out.update(motif_loss=stats["motif_loss"].item(),
+               criticality_loss=stats["criticality_loss"].item(),
+               mean_violation=stats["mean_violation"].item())
+    out.update(spectrum_stats(W, dt))
+    if preact is not None:
+        out.update(lyapunov_exponent(W, preact, dt, cell))
+    if hidden is not None:
+        out["hidden_rms"] = hidden.double().pow(2).mean().sqrt().item()
+        out["hidden_max_abs"] = hidden.abs().max().item()
+    return out

@@ -1,0 +1,205 @@
+"""crit_core against independent oracles: brute-force triad enumeration, networkx's triad
+census, eigenvalues of 2x2 blocks, and the mean-field Lyapunov exponent of random tanh nets."""
+
+import itertools
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+import torch
+
+import crit_core as cc
+
+
+def random_weights(N, density, seed, scale=1.0):
+    """Weights whose |w| is either well above or well below the 0.05 edge threshold."""
+    g = torch.Generator().manual_seed(seed)
+    edge = torch.rand(N, N, generator=g) < density
+    mag = torch.where(edge, 0.1 + 0.9 * torch.rand(N, N, generator=g), 0.01 * torch.rand(N, N, generator=g))
+    sign = torch.where(torch.rand(N, N, generator=g) < 0.5, -1.0, 1.0)
+    return (scale * mag * sign).double()
+
+
+def brute_force_triads(adj):
+    """Count 111U, 111D, 120U, 120D by enumerating every unordered triple (SPEC §2 shapes)."""
+    N = adj.shape[0]
+    counts = dict.fromkeys(("111U", "111D", "120U", "120D"), 0)
+    for triple in itertools.combinations(range(N), 3):
+        for a, b in itertools.permutations(triple, 2):
+            if a > b:
+                continue  # each unordered mutual pair once
+            c = next(x for x in triple if x not in (a, b))
+            if not (adj[a, b] and adj[b, a]):
+                continue
+            # the edges between the mutual pair {a, b} and c
+            ac, ca, bc, cb = adj[a, c], adj[c, a], adj[b, c], adj[c, b]
+            for x, y, xc, cx, yc, cy in ((a, b, ac, ca, bc, cb), (b, a, bc, cb, ac, ca)):
+                if xc and not cx and not yc and not cy:
+                    counts["111U"] += 1  # x<->y, x->c, y-c empty
+                if cx and not xc and not yc and not cy:
+                    counts["111D"] += 1  # x<->y, c->x, y-c empty
+            if ac and bc and not ca and not cb:
+                counts["120U"] += 1  # a<->b, a->c, b->c
+            if ca and cb and not ac and not bc:
+                counts["120D"] += 1  # a<->b, c->a, c->b
+    return counts
+
+
+@pytest.mark.parametrize("N,density,seed", [(7, 0.5, 0), (9, 0.4, 1), (12, 0.3, 2), (10, 0.6, 3)])
+def test_counts_match_brute_force_and_networkx(N, density, seed):
+    W = random_weights(N, density, seed)
+    counts = cc.motif_counts(W, amp=1e6).numpy()  # amp large: the soft adjacency is hard
+    adj = (W.abs() > 0.05).numpy() & ~np.eye(N, dtype=bool)
+    brute = brute_force_triads(adj)
+    expected = np.array([brute["111U"], brute["111D"], 2 * brute["120U"], 2 * brute["120D"]])
+    np.testing.assert_allclose(counts, expected, atol=1e-6)
+    G = nx.DiGraph()
+    G.add_nodes_from(range(N))
+    G.add_edges_from((i, j) for i in range(N) for j in range(N) if adj[i, j])
+    census = nx.triadic_census(G)
+    np.testing.assert_allclose(counts, [census["111U"], census["111D"], 2 * census["120U"],
+                                        2 * census["120D"]], atol=1e-6)
+    assert expected.sum() > 0, "graph too sparse to test anything"
+    props = cc.motif_proportions(W, amp=1e6).numpy()
+    c3 = math.comb(N, 3)
+    np.testing.assert_allclose(props, [census["111U"] / c3, census["111D"] / c3,
+                                       census["120U"] / c3, census["120D"] / c3], atol=1e-9)
+
+
+def test_table2_calibration_default_init():
+    torch.manual_seed(0)
+    W = cc.ResidualRNN(4, 512).W.detach()
+    p = cc.motif_proportions(W).numpy()
+    np.testing.assert_allclose(p, [0.0126, 0.0126, 0.0011, 0.0011], rtol=0.08)
+
+
+def test_gradcheck_float64():
+    W = (0.3 * torch.randn(6, 6, dtype=torch.float64)).requires_grad_()
+    kw = dict(amp=20.0, bias=0.3)  # a sigmoid soft enough for finite differences
+    assert torch.autograd.gradcheck(lambda w: cc.motif_counts(w, **kw), (W,))
+    assert torch.autograd.gradcheck(lambda w: cc.motif_loss(w, 0.1, **kw), (W,))
+    assert torch.autograd.gradcheck(lambda w: cc.criticality_terms(w, **kw), (W,))
+    # L_crit divides by the detached motif count: its gradient is that of sum(Cri) / const
+    (grad,) = torch.autograd.grad(cc.criticality_loss(W, **kw), W)
+    const = cc.motif_counts(W, **kw).sum().detach() * 0.3**4
+    (expected,) = torch.autograd.grad(cc.criticality_terms(W, **kw).sum() / const, W)
+    torch.testing.assert_close(grad, expected)
+    cfg = cc.CritConfig(crit=True, lambda_crit=0.0, motif_amp=20.0, motif_bias=0.3)
+    assert torch.autograd.gradcheck(lambda w: cc.regularizer(w, cfg)[0], (W,))
+
+
+def test_motif_loss_alone_moves_proportions_to_target():
+    torch.manual_seed(0)
+    W = torch.nn.Parameter(cc.ResidualRNN(2, 64).W.detach().clone())
+    opt = torch.optim.Adam([W], lr=1e-3)
+    for _ in range(400):
+        opt.zero_grad()
+        cc.motif_loss(W, 0.1).backward()
+        opt.step()
+    p = cc.motif_proportions(W.detach())
+    assert torch.allclose(p, torch.full((4,), 0.1), atol=0.01), p
+
+
+def test_criticality_loss_zero_exactly_on_critical_pairs():
+    W = random_weights(10, 0.5, 4)
+    d = -0.2 - 0.3 * torch.rand(10, dtype=torch.float64)  # negative self-weights
+    W.diagonal().copy_(d)
+    # make every pair critical: w_ij w_ji = w_ii w_jj, keeping i->j magnitudes as they were
+    for i in range(10):
+        for j in range(i + 1, 10):
+            if W[i, j].abs() > 0.05:
+                W[j, i] = d[i] * d[j] / W[i, j]
+    hard = dict(amp=1e6)  # hardened adjacency: pairs below the threshold weigh exactly 0
+    assert cc.motif_counts(W, **hard).sum() > 1.0
+    assert cc.criticality_loss(W, **hard).item() < 1e-20
+    i, j = torch.nonzero((W.abs() > 0.05) & (W.T.abs() > 0.05) & ~torch.eye(10, dtype=bool))[0]
+    W[i, j] *= 1.5  # break one mutual pair
+    assert cc.criticality_loss(W, **hard).item() > 1e-6
+
+
+def test_theorem2_sign_decides_stability():
+    g = torch.Generator().manual_seed(5)
+    for _ in range(2000):
+        w11, w22 = -(0.05 + torch.rand(2, generator=g)).double()
+        w12, w21 = (2 * torch.rand(2, generator=g) - 1).double() * 2
+        det_gap = (w12 * w21 - w11 * w22).item()
+        if abs(det_gap) < 1e-6:
+            continue
+        eig = torch.linalg.eigvals(torch.tensor([[w11, w12], [w21, w22]]))
+        stable = eig.real.max().item() < 0
+        assert stable == (det_gap < 0), (w11, w12, w21, w22)
+
+
+def tanh_rnn_exponent(g, N=400, T=300, seed=0):
+    gen = torch.Generator().manual_seed(seed)
+    W = torch.randn(N, N, generator=gen, dtype=torch.float64) * g / math.sqrt(N)
+    h = torch.randn(8, N, generator=gen, dtype=torch.float64)
+    preacts = []
+    for _ in range(T + 200):  # first 200 steps: settle onto the attractor
+        a = h @ W.T
+        h = torch.tanh(a)
+        preacts.append(a)
+    return cc.lyapunov_exponent(W, torch.stack(preacts[200:]), cell="tanh")["lyapunov_max"], W
+
+
+def test_lyapunov_reference_values():
+    lam, W = tanh_rnn_exponent(0.5)
+    assert abs(lam - math.log(0.5)) < 0.05
+    assert abs(lam - math.log(cc.spectral_radius(W))) < 0.05
+    lam1, _ = tanh_rnn_exponent(1.0)
+    assert abs(lam1) < 0.05
+    lam2, _ = tanh_rnn_exponent(2.0)
+    assert 0.08 < lam2 < 0.25  # mean field: about +0.15
+
+
+def test_lyapunov_residual_linear_regime():
+    # Far below saturation the residual step is linear, J = I + W: the exponent is
+    # log rho(I + W) for a (nearly) normal W; use a symmetric W so that holds exactly.
+    gen = torch.Generator().manual_seed(1)
+    A = torch.randn(50, 50, generator=gen, dtype=torch.float64) * 0.05
+    W = (A + A.T) / 2
+    preact = torch.zeros(400, 2, 50, dtype=torch.float64)  # tanh'(0) = 1
+    lam = cc.lyapunov_exponent(W, preact)["lyapunov_max"]
+    assert abs(lam - math.log(cc.spectral_radius(torch.eye(50, dtype=torch.float64) + W))) < 0.02
+
+
+def test_core_resets_and_shapes():
+    core = cc.ResidualRNN(3, 16)
+    x = torch.randn(5, 2, 3)
+    starts = torch.zeros(5, 2)
+    starts[2, 1] = 1
+    out, h = core(x, torch.ones(2, 16), starts)
+    assert out.shape == (5, 2, 16) and torch.equal(out[-1], h)
+    fresh, _ = core(x[2:, 1:], torch.zeros(1, 16))  # env 1 restarted at t = 2 from zeros
+    torch.testing.assert_close(out[2:, 1:], fresh)
+    torch.testing.assert_close(out[1, 0], out[0, 0] + torch.tanh(out[0, 0] @ core.W.T + x[1, 0] @ core.weight_ih.T + core.bias))
+
+
+def test_inits():
+    N = 256
+    mf = cc.ResidualRNN(3, N, init="meanfield").W
+    assert abs(mf.std().item() * math.sqrt(N) - 1.0) < 0.05
+    esn = cc.ResidualRNN(3, N, init="esn", esn_radius=0.9)
+    assert abs(cc.spectral_radius(esn.W) - 0.9) < 1e-4
+    assert not any(p.requires_grad for p in esn.parameters())
+    with pytest.raises(ValueError, match="unknown init"):
+        cc.ResidualRNN(3, N, init="orthogonalish")
+
+
+def test_scatter_and_diagnostics():
+    W = random_weights(30, 0.4, 6).float()
+    x, y = cc.motif_scatter(W)
+    assert len(x) == len(y) > 0
+    d = cc.diagnostics(W, cc.CritConfig(), preact=torch.zeros(10, 2, 30), hidden=torch.ones(10, 2, 30))
+    for key in ("p4", "p10", "num9", "motif_loss", "criticality_loss", "mean_violation",
+                "rho_I_plus_dtW", "max_re_eig_W", "rho_W", "lyapunov_max", "rho_J_traj", "hidden_rms"):
+        assert math.isfinite(d[key]), key
+    assert d["hidden_rms"] == pytest.approx(1.0)
+
+
+def test_variant_names():
+    assert cc.variant_name(cc.CritConfig()) == "vanilla"
+    assert cc.variant_name(cc.CritConfig(crit=True)) == "motif+criticality"
+    assert cc.variant_name(cc.CritConfig(crit=True, lambda_crit=0)) == "motif"
+    assert cc.variant_name(cc.CritConfig(crit=True, lambda_motif=0)) == "criticality"
