@@ -55,7 +55,7 @@ class ResidualRNN(nn.Module):
 
     def __init__(self, input_size: int, hidden_size: int = 512, *, dt: float = 1.0,
                  init: str = "default", cell: str = "residual", gain: float = 1.0,
-                 esn_radius: float = 1.0):
+                 esn_radius: float = 1.0, self_weight: float | None = None):
         super().__init__()
         if init not in INITS:
             raise ValueError(f"unknown init {init!r}; choose one of {INITS}")
@@ -72,6 +72,8 @@ class ResidualRNN(nn.Module):
         with torch.no_grad():
             if init == "meanfield":
                 self.weight_hh.normal_(0.0, gain / math.sqrt(hidden_size))
+            if self_weight is not None:
+                self.weight_hh.diagonal().fill_(self_weight)
             elif init == "esn":
                 self.weight_hh.mul_(esn_radius / spectral_radius(self.weight_hh))
                 for p in self.parameters():
@@ -161,13 +163,14 @@ def pair_violation(W: torch.Tensor) -> torch.Tensor:
     return (W * W.T - torch.outer(d, d)) ** 2
 
 
-def _crit_from_terms(W, W3, M, counts, bias):
-    cri = (pair_violation(W) * W3 * M).sum(dim=(1, 2))  # Cri_4, Cri_5, Cri_9, Cri_10
-    # Normalisation (SPEC §3 leaves it open): divide by the soft motif count (detached, so
-    # the loss cannot shrink by deleting motifs) -> a mean over motifs, independent of N;
-    # and by bias^4, the squared product of two weights sitting just at the edge threshold,
-    # so the loss is dimensionless and O(1) for motifs whose weights are O(bias).
-    loss = cri.sum() / (counts.detach().sum().clamp_min(1e-12) * bias**4)
+def _crit_from_terms(W, W3, M, counts):
+    motif_weight = (W3 * M).detach()  # how many critical motifs each pair (i, j) sits in
+    cri = (pair_violation(W) * W3 * M).sum(dim=(1, 2))  # Cri_4, Cri_5, Cri_9, Cri_10 (Eq. 18)
+    # L_crit (SPEC §3 leaves the normalisation open): the mean violation over motifs,
+    # sum_k Cri_k / sum_k Num_k, with the motif weights held constant. Its gradient then
+    # moves each motif's weights towards w_ij w_ji = w_ii w_jj; it cannot lower the loss by
+    # deleting motifs (the motif structure is L_motif's job), and it does not grow with N.
+    loss = (pair_violation(W) * motif_weight).sum() / motif_weight.sum().clamp_min(1e-12)
     return loss, cri
 
 
@@ -178,11 +181,11 @@ def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) 
 
 
 def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
-    """L_crit = sum_k Cri_k / (sum_k Num_k * bias^4): mean squared Theorem-2 violation over the
-    soft critical motifs, in units of bias^4. Zero iff w_ij w_ji = w_ii w_jj on every pair that
-    sits in a motif."""
+    """L_crit = sum_k Cri_k / sum_k Num_k, the mean squared Theorem-2 violation over the soft
+    critical motifs, differentiated through the weights' values only (motif weights held
+    constant). Zero iff w_ij w_ji = w_ii w_jj on every pair that sits in a motif."""
     W3, M = _pair_masks_and_paths(W, amp, bias)
-    return _crit_from_terms(W, W3, M, (W3 * M).sum(dim=(1, 2)), bias)[0]
+    return _crit_from_terms(W, W3, M, None)[0]
 
 
 @dataclass
@@ -232,12 +235,12 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     Returns (loss, stats): loss = scale * (lambda_motif * L_motif + lambda_crit * L_crit)
     (scale = k for lazy regularization); stats holds tensors (detached) for logging:
     ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
-    ``mean_violation`` = sum_k Cri_k / sum_k Num_k (raw, in units of w^4)."""
+    ``mean_violation`` = sum_k Cri_k / sum_k Num_k (equal to L_crit's value)."""
     W3, M = _pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
     counts = (W3 * M).sum(dim=(1, 2))
     props = _proportions_from_counts(counts, W.shape[0])
     l_motif = ((props - cfg.motif_target) ** 2).sum()
-    l_crit, cri = _crit_from_terms(W, W3, M, counts, cfg.motif_bias)
+    l_crit, cri = _crit_from_terms(W, W3, M, counts)
     loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
     stats = {"proportions": props.detach(), "counts": counts.detach(),
              "motif_loss": l_motif.detach(), "criticality_loss": l_crit.detach(),

@@ -80,10 +80,21 @@ def test_gradcheck_float64():
     assert torch.autograd.gradcheck(lambda w: cc.motif_counts(w, **kw), (W,))
     assert torch.autograd.gradcheck(lambda w: cc.motif_loss(w, 0.1, **kw), (W,))
     assert torch.autograd.gradcheck(lambda w: cc.criticality_terms(w, **kw), (W,))
-    # L_crit divides by the detached motif count: its gradient is that of sum(Cri) / const
-    (grad,) = torch.autograd.grad(cc.criticality_loss(W, **kw), W)
-    const = cc.motif_counts(W, **kw).sum().detach() * 0.3**4
-    (expected,) = torch.autograd.grad(cc.criticality_terms(W, **kw).sum() / const, W)
+    # L_crit holds the motif weights constant: its value is sum(Cri) / sum(Num), its gradient
+    # that of the violation Q alone, here against finite differences with the weights frozen
+    loss = cc.criticality_loss(W, **kw)
+    torch.testing.assert_close(loss, cc.criticality_terms(W, **kw).sum() / cc.motif_counts(W, **kw).sum())
+    (grad,) = torch.autograd.grad(loss, W)
+    W_fixed = W.detach().clone()  # gradcheck perturbs W in place
+
+    def frozen(w):  # the same loss with every motif weight computed from the fixed W
+        A = cc.soft_adjacency(W_fixed, **kw)
+        Ab = (1 - torch.eye(6, dtype=W.dtype)) - A
+        W0, W1, W3 = Ab * Ab.T, A * Ab.T, A * A.T
+        M = W1 @ W0 + W1.T @ W0 + W1 @ W1.T + W1.T @ W1
+        return (cc.pair_violation(w) * W3 * M).sum() / (W3 * M).sum()
+    assert torch.autograd.gradcheck(frozen, (W,))
+    (expected,) = torch.autograd.grad(frozen(W), W)
     torch.testing.assert_close(grad, expected)
     cfg = cc.CritConfig(crit=True, lambda_crit=0.0, motif_amp=20.0, motif_bias=0.3)
     assert torch.autograd.gradcheck(lambda w: cc.regularizer(w, cfg)[0], (W,))

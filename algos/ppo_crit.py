@@ -1,0 +1,434 @@
+"""Recurrent PPO with the criticality regularizer (the paper's Algorithm 1), CleanRL style.
+
+    python algos/ppo_crit.py --crit                  # motif + criticality regularizer
+    python algos/ppo_crit.py                         # vanilla: same net, same crit/ diagnostics
+    python algos/ppo_crit.py --crit --lambda-crit 0  # motif-only ablation
+    python algos/ppo_crit.py --preset paper --crit   # the paper's Section 5.1 settings
+
+Actor and critic each own a residual RNN core (crit_core.ResidualRNN); only the actor's core is
+regularized. Training is truncated backprop through time over chunks of ``seq_len`` steps,
+starting from the hidden states stored during the rollout and zeroing the state wherever an
+episode starts inside a chunk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import random
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn as nn
+import tyro
+from torch.distributions import Categorical, Normal
+from torch.utils.tensorboard import SummaryWriter
+
+import crit_core
+from cleancrit.envs import make_vector_env, obs_normalizer, obs_rms_state
+from cleancrit.plots import motif_scatter_figure
+
+
+@dataclass
+class Args:
+    exp_name: str = ""
+    """experiment name; default 'ppo_<variant>' (vanilla, motif, criticality, motif+criticality,
+    with the init appended when it is not 'default')"""
+    seed: int = 1
+    """seed of the experiment"""
+    torch_deterministic: bool = True
+    """sets torch.backends.cudnn.deterministic"""
+    cuda: bool = True
+    """use CUDA when it is available"""
+    threads: int = 1
+    """torch CPU threads; 1 is fastest when several runs share a machine"""
+    capture_video: bool = False
+    """record videos of the first env to runs/<run_name>/videos"""
+    save_model: bool = True
+    """save model.pt (weights, config, observation statistics) under runs/<run_name>"""
+    preset: Literal["default", "paper"] = "default"
+    """'paper' applies the paper's Section 5.1 settings (lr 3e-5, 2048-step rollout from one env,
+    1 epoch, minibatch 64, gamma 0.98, GAE lambda 0.98, episode limit 10,000); flags given on
+    the command line still override it"""
+
+    # Algorithm
+    env_id: str = "InvertedPendulum-v5"
+    """the id of the environment"""
+    total_timesteps: int = 300_000
+    """total environment steps"""
+    learning_rate: float = 3e-4
+    """Adam learning rate"""
+    num_envs: int = 8
+    """parallel environments"""
+    num_steps: int = 256
+    """steps per environment per rollout"""
+    seq_len: int = 16
+    """truncated-BPTT chunk length (must divide num_steps)"""
+    anneal_lr: bool = True
+    """linearly anneal the learning rate to 0"""
+    gamma: float = 0.99
+    """discount factor"""
+    gae_lambda: float = 0.95
+    """GAE lambda"""
+    num_minibatches: int = 4
+    """minibatches per epoch"""
+    update_epochs: int = 10
+    """epochs over each rollout"""
+    norm_adv: bool = True
+    """normalise advantages per minibatch"""
+    clip_coef: float = 0.2
+    """PPO surrogate clipping coefficient"""
+    clip_vloss: bool = True
+    """clip the value loss as in PPO's reference implementation"""
+    ent_coef: float = 0.0
+    """entropy bonus coefficient"""
+    vf_coef: float = 0.5
+    """value loss coefficient"""
+    max_grad_norm: float = 0.5
+    """gradient clipping norm"""
+    target_kl: float | None = None
+    """stop the update's epochs early above this approximate KL"""
+    max_episode_steps: int | None = None
+    """override the env's episode limit (the paper uses 10,000)"""
+
+    # Recurrent core
+    hidden_size: int = 512
+    """N, the number of recurrent units of each core"""
+    dt: float = 1.0
+    """Euler step of the residual core"""
+    init: Literal["default", "meanfield", "esn"] = "default"
+    """core init: PyTorch default, mean-field N(0, 1/N), or a frozen echo state network"""
+    cell: Literal["residual", "tanh"] = "residual"
+    """'residual' (the paper's) or a plain tanh RNN for comparison"""
+    self_weight: float | None = -1.0
+    """W's diagonal w_ii starts at this value (None: keep the init's). Theorem 2 assumes w_ii < 0;
+    with PyTorch's init alone the residual state drifts (rho(I + W) ~ 1.59) and PPO barely learns"""
+    readout: Literal["state", "update"] = "state"
+    """what the heads read: the state h[t], or the bounded update tanh(W h + U x + b)"""
+    memory: bool = True
+    """--no-memory resets the hidden state every step (recurrence cut off, for ablations)"""
+
+    # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
+    reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)
+    """criticality regularizer"""
+    diag_every: int = 10
+    """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
+
+
+PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, update_epochs=1,
+                         num_minibatches=32, gamma=0.98, gae_lambda=0.98, clip_coef=0.2,
+                         max_episode_steps=10_000)}
+
+
+def parse_args() -> Args:
+    args = tyro.cli(Args)
+    if args.preset != "default":  # re-parse so that explicit flags override the preset
+        args = tyro.cli(Args, default=dataclasses.replace(Args(preset=args.preset), **PRESETS[args.preset]))
+    return args
+
+
+def validate(args: Args) -> None:
+    """One clear message for settings that cannot run, before anything is built."""
+    positive = ("total_timesteps", "learning_rate", "num_envs", "num_steps", "seq_len",
+                "num_minibatches", "update_epochs", "hidden_size", "dt", "diag_every", "threads")
+    for name in positive:
+        if getattr(args, name) <= 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    if args.num_steps % args.seq_len:
+        raise ValueError(f"--seq-len {args.seq_len} must divide --num-steps {args.num_steps}")
+    num_seqs = args.num_envs * args.num_steps // args.seq_len
+    if args.num_minibatches > num_seqs:
+        raise ValueError(f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
+                         f"of length {args.seq_len} in a rollout")
+    crit_core.validate_config(args.reg)
+
+
+def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
+    torch.nn.init.orthogonal_(layer.weight, std)
+    torch.nn.init.constant_(layer.bias, bias_const)
+    return layer
+
+
+class Agent(nn.Module):
+    def __init__(self, obs_dim: int, action_space: gym.Space, args: Args):
+        super().__init__()
+        core = dict(hidden_size=args.hidden_size, dt=args.dt, init=args.init, cell=args.cell,
+                    self_weight=args.self_weight)
+        self.actor_core = crit_core.ResidualRNN(obs_dim, **core)  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(obs_dim, **core)
+        self.discrete = isinstance(action_space, gym.spaces.Discrete)
+        n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
+        self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
+        if not self.discrete:
+            self.actor_logstd = nn.Parameter(torch.zeros(1, n_out))
+        self.critic_head = layer_init(nn.Linear(args.hidden_size, 1), std=1.0)
+        self.readout = args.readout
+
+    def features(self, core, x, h, starts=None):
+        """Run one core over a sequence: (what the head reads [T, B, N], last state)."""
+        states, h, preact = core(x, h, starts, return_preact=True)
+        return (torch.tanh(preact) if self.readout == "update" else states), h
+
+    def run_cores(self, x, h_a, h_c, starts):
+        """Both cores over a sequence: (actor features, critic features, last h_a, last h_c)."""
+        s_a, h_a = self.features(self.actor_core, x, h_a, starts)
+        s_c, h_c = self.features(self.critic_core, x, h_c, starts)
+        return s_a, s_c, h_a, h_c
+
+    def dist(self, actor_states):
+        out = self.actor_head(actor_states)
+        if self.discrete:
+            return Categorical(logits=out)
+        return Normal(out, self.actor_logstd.expand_as(out).exp())
+
+    def log_prob(self, dist, action):
+        return dist.log_prob(action) if self.discrete else dist.log_prob(action).sum(-1)
+
+    def entropy(self, dist):
+        return dist.entropy() if self.discrete else dist.entropy().sum(-1)
+
+    def value(self, critic_states):
+        return self.critic_head(critic_states).squeeze(-1)
+
+
+def log_diagnostics(writer, agent, args, step, rollout=None):
+    """Every SPEC §4 diagnostic of the actor's core under crit/ (vanilla runs too)."""
+    core = agent.actor_core
+    preact = hidden = None
+    if rollout is not None:  # recompute the pre-activations seen along the rollout
+        obs, h_prev, starts = rollout
+        h_prev = h_prev * (1.0 - starts).unsqueeze(-1)
+        with torch.no_grad():
+            preact = obs @ core.weight_ih.T + core.bias + h_prev @ core.W.T
+        hidden = h_prev
+    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
+                                 hidden=hidden)
+    for k, v in diag.items():
+        writer.add_scalar(f"crit/{k}", v, step)
+    return diag
+
+
+def log_scatter(writer, agent, args, step, tag):
+    x, y = crit_core.motif_scatter(agent.actor_core.W, args.reg.motif_amp, args.reg.motif_bias)
+    writer.add_figure(f"crit/motif_scatter_{tag}", motif_scatter_figure(x.cpu(), y.cpu(), tag), step)
+
+
+def save(run_dir, agent, args, envs, global_step):
+    path = f"{run_dir}/model.pt"
+    torch.save({"model": agent.state_dict(), "args": dataclasses.asdict(args),
+                "obs_rms": obs_rms_state(envs), "global_step": global_step}, path + ".tmp")
+    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
+    return path
+
+
+def train(args: Args):
+    variant = crit_core.variant_name(args.reg)
+    exp_name = args.exp_name or f"ppo_{variant}" + ("" if args.init == "default" else f"_{args.init}")
+    run_name = f"{args.env_id.replace('/', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+    run_dir = f"runs/{run_name}"
+    batch_size = args.num_envs * args.num_steps
+    num_updates = max(1, args.total_timesteps // batch_size)
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    torch.set_num_threads(args.threads)
+    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+
+    envs = make_vector_env(args.env_id, args.num_envs, args.seed, gamma=args.gamma,
+                           run_dir=run_dir, capture_video=args.capture_video,
+                           max_episode_steps=args.max_episode_steps)
+    if not isinstance(envs.single_observation_space, gym.spaces.Box):
+        raise ValueError(f"{args.env_id}: observation space {envs.single_observation_space} is not a Box")
+    obs_dim = int(np.prod(envs.single_observation_space.shape))
+    agent = Agent(obs_dim, envs.single_action_space, args).to(device)
+    optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad],
+                                 lr=args.learning_rate, eps=1e-5)
+
+    os.makedirs(run_dir, exist_ok=True)
+    writer = SummaryWriter(run_dir)
+    config = dataclasses.asdict(args) | {"variant": variant, "run_name": run_name}
+    writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
+                    "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    with open(f"{run_dir}/config.json", "w") as f:
+        json.dump(config, f, indent=2)
+    print(f"run {run_name}: {variant}, N={args.hidden_size}, {num_updates} updates of {batch_size} "
+          f"steps, device {device}; tensorboard --logdir runs", flush=True)
+
+    # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
+    # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
+    E, T, N = args.num_envs, args.num_steps, args.hidden_size
+    obs_buf = torch.zeros((T, E, obs_dim), device=device)
+    act_shape = () if agent.discrete else envs.single_action_space.shape
+    actions = torch.zeros((T, E) + act_shape, device=device)
+    logprobs, rewards, values, starts, ends = (torch.zeros((T, E), device=device) for _ in range(5))
+    h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, N), device=device)
+
+    global_step, start_time = 0, time.time()
+    recent_returns = deque(maxlen=20)
+    next_obs = torch.tensor(envs.reset(seed=args.seed)[0], device=device, dtype=torch.float32)
+    next_start = torch.ones(E, device=device)
+    h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, N, device=device)
+    reg_stats, minibatch_count = None, 0
+    log_scatter(writer, agent, args, 0, "before")
+    log_diagnostics(writer, agent, args, 0)
+
+    try:
+        for update in range(1, num_updates + 1):
+            if args.anneal_lr:
+                optimizer.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * args.learning_rate
+
+            for step in range(T):
+                global_step += E
+                obs_buf[step], starts[step] = next_obs, next_start
+                h_actor_buf[step], h_critic_buf[step] = h_a, h_c
+                with torch.no_grad():
+                    s_a, s_c, h_a, h_c = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
+                    dist = agent.dist(s_a[0])
+                    action = dist.sample()
+                    logprobs[step] = agent.log_prob(dist, action)
+                    values[step] = agent.value(s_c[0])
+                actions[step] = action
+                obs_np, reward, term, trunc, infos = envs.step(action.cpu().numpy())
+                reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
+                if trunc.any():  # bootstrap time-limit ends from the true last observation
+                    idx = np.flatnonzero(trunc & ~term)
+                    final = torch.tensor(np.stack(infos["final_obs"][idx]), dtype=torch.float32, device=device)
+                    with torch.no_grad():
+                        s_final, _ = agent.features(agent.critic_core, final[None], h_c[idx])
+                        reward[idx] += args.gamma * agent.value(s_final[0])
+                rewards[step] = reward
+                ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
+                next_obs = torch.tensor(obs_np, device=device, dtype=torch.float32)
+                # the next step starts an episode (state zeroed) after a done, or always
+                # when the recurrence is cut off
+                next_start = ends[step] if args.memory else torch.ones(E, device=device)
+                if "_episode" in infos:
+                    for i in np.flatnonzero(infos["_episode"]):
+                        recent_returns.append(float(infos["episode"]["r"][i]))
+                        writer.add_scalar("charts/episodic_return", infos["episode"]["r"][i], global_step)
+                        writer.add_scalar("charts/episodic_length", infos["episode"]["l"][i], global_step)
+
+            # GAE (truncations were already bootstrapped into the reward above)
+            with torch.no_grad():
+                s_c, _ = agent.features(agent.critic_core, next_obs[None], h_c, next_start[None])
+                next_value = agent.value(s_c[0])
+                advantages = torch.zeros_like(rewards)
+                lastgaelam = 0
+                for t in reversed(range(T)):
+                    nextvalues = next_value if t == T - 1 else values[t + 1]
+                    nonterminal = 1.0 - ends[t]
+                    delta = rewards[t] + args.gamma * nextvalues * nonterminal - values[t]
+                    advantages[t] = lastgaelam = delta + args.gamma * args.gae_lambda * nonterminal * lastgaelam
+                returns = advantages + values
+
+            if update == 1 or update % args.diag_every == 0 or update == num_updates:
+                diag = log_diagnostics(writer, agent, args, global_step, (obs_buf, h_actor_buf, starts))
+
+            # Chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
+            L = args.seq_len
+            def chunk(x):
+                return x.reshape(T // L, L, E, *x.shape[2:]).transpose(0, 1).reshape(L, -1, *x.shape[2:])
+            b_obs, b_starts, b_actions, b_logprobs, b_adv, b_returns, b_values = map(
+                chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values))
+            b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, N)
+            num_seqs = b_obs.shape[1]
+            mb_seqs = num_seqs // args.num_minibatches
+            clipfracs = []
+            for epoch in range(args.update_epochs):
+                perm = torch.randperm(num_seqs, device=device)
+                for start in range(0, mb_seqs * args.num_minibatches, mb_seqs):
+                    mb = perm[start:start + mb_seqs]
+                    s_a, s_c, _, _ = agent.run_cores(b_obs[:, mb], b_ha0[mb], b_hc0[mb], b_starts[:, mb])
+                    dist = agent.dist(s_a)
+                    newlogprob = agent.log_prob(dist, b_actions[:, mb])
+                    entropy = agent.entropy(dist)
+                    newvalue = agent.value(s_c)
+                    logratio = newlogprob - b_logprobs[:, mb]
+                    ratio = logratio.exp()
+                    with torch.no_grad():
+                        old_approx_kl = (-logratio).mean()
+                        approx_kl = ((ratio - 1) - logratio).mean()
+                        clipfracs.append(((ratio - 1.0).abs() > args.clip_coef).float().mean().item())
+                    mb_adv = b_adv[:, mb]
+                    if args.norm_adv:
+                        mb_adv = (mb_adv - mb_adv.mean()) / (mb_adv.std() + 1e-8)
+                    pg_loss = torch.max(-mb_adv * ratio,
+                                        -mb_adv * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
+                    if args.clip_vloss:
+                        v_clipped = b_values[:, mb] + (newvalue - b_values[:, mb]).clamp(-args.clip_coef, args.clip_coef)
+                        v_loss = 0.5 * torch.max((newvalue - b_returns[:, mb]) ** 2,
+                                                 (v_clipped - b_returns[:, mb]) ** 2).mean()
+                    else:
+                        v_loss = 0.5 * ((newvalue - b_returns[:, mb]) ** 2).mean()
+                    entropy_loss = entropy.mean()
+                    loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
+
+                    optimizer.zero_grad()
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                    # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit, on the
+                    # actor's core; every reg_every-th minibatch with weight x reg_every (lazy).
+                    # Its gradient is added after PPO's gradient clipping: clipping the sum
+                    # would shrink the policy gradient whenever the regularizer is large.
+                    if args.reg.crit and agent.actor_core.W.requires_grad and \
+                            minibatch_count % args.reg.reg_every == 0:
+                        reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg,
+                                                                    scale=args.reg.reg_every)
+                        reg_loss.backward()
+                    minibatch_count += 1
+                    optimizer.step()
+                if args.target_kl is not None and approx_kl > args.target_kl:
+                    break
+
+            y_pred, y_true = b_values.flatten().cpu().numpy(), b_returns.flatten().cpu().numpy()
+            var_y = np.var(y_true)
+            explained_var = np.nan if var_y == 0 else 1 - np.var(y_true - y_pred) / var_y
+            writer.add_scalar("charts/learning_rate", optimizer.param_groups[0]["lr"], global_step)
+            writer.add_scalar("losses/value_loss", v_loss.item(), global_step)
+            writer.add_scalar("losses/policy_loss", pg_loss.item(), global_step)
+            writer.add_scalar("losses/entropy", entropy_loss.item(), global_step)
+            writer.add_scalar("losses/old_approx_kl", old_approx_kl.item(), global_step)
+            writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
+            writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
+            writer.add_scalar("losses/explained_variance", explained_var, global_step)
+            if reg_stats is not None:
+                writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
+                writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
+                writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
+                for k, m in enumerate(crit_core.MOTIF_IDS):
+                    writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+            sps = int(global_step / (time.time() - start_time))
+            writer.add_scalar("charts/SPS", sps, global_step)
+            ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
+            print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
+                  f"p4..p10 {diag['p4']:.3f} {diag['p5']:.3f} {diag['p9']:.3f} {diag['p10']:.3f} | "
+                  f"rho(I+dtW) {diag['rho_I_plus_dtW']:.3f}", flush=True)
+    finally:  # whatever happened, what was trained so far stays on disk
+        if args.save_model:
+            print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
+        log_scatter(writer, agent, args, global_step, "after")
+        writer.close()
+        envs.close()
+    return run_dir
+
+
+def main():
+    args = parse_args()
+    try:
+        validate(args)
+        train(args)
+    except ValueError as e:
+        sys.exit(f"ppo_crit.py: error: {e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,77 @@
+"""Smoke runs of algos/ppo_crit.py: it trains, writes the expected TensorBoard tags, saves the
+model, and refuses bad input with one line."""
+
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPT = os.path.join(ROOT, "algos", "ppo_crit.py")
+TINY = ["--total-timesteps", "2048", "--num-envs", "2", "--num-steps", "256", "--seq-len", "16",
+        "--hidden-size", "64", "--num-minibatches", "4", "--update-epochs", "2", "--diag-every", "2"]
+
+
+def run(args, cwd):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    return subprocess.run([sys.executable, SCRIPT, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env=env)
+
+
+@pytest.mark.parametrize("env_id", ["InvertedPendulum-v5", "CartPole-v1"])
+@pytest.mark.parametrize("crit", [False, True])
+def test_smoke_tags_and_model(tmp_path, env_id, crit):
+    res = run(["--env-id", env_id, *TINY] + (["--crit"] if crit else []), tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
+    name = os.path.basename(run_dir)
+    assert name.startswith(f"{env_id}__ppo_{'motif+criticality' if crit else 'vanilla'}__1__")
+    ea = EventAccumulator(run_dir, size_guidance={"images": 0})
+    ea.Reload()
+    scalars = set(ea.Tags()["scalars"])
+    expected = {"charts/episodic_return", "charts/SPS", "charts/learning_rate", "losses/value_loss",
+                "losses/policy_loss", "losses/entropy", "losses/approx_kl", "losses/clipfrac",
+                "crit/p4", "crit/p5", "crit/p9", "crit/p10", "crit/num4", "crit/motif_loss",
+                "crit/criticality_loss", "crit/mean_violation", "crit/rho_I_plus_dtW",
+                "crit/max_re_eig_W", "crit/rho_W", "crit/lyapunov_max", "crit/rho_J_traj",
+                "crit/hidden_rms"}
+    assert expected <= scalars, expected - scalars
+    assert {"crit/motif_scatter_before", "crit/motif_scatter_after"} <= set(ea.Tags()["images"])
+    assert ea.Scalars("crit/p4")[-1].step == 2048
+    ckpt = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)
+    assert ckpt["global_step"] == 2048 and ckpt["obs_rms"]["mean"].shape[0] > 0
+    assert "actor_core.weight_hh" in ckpt["model"]
+    config = json.load(open(os.path.join(run_dir, "config.json")))
+    assert config["reg"]["crit"] is crit
+
+
+def test_regularizer_moves_weights_only_when_on(tmp_path):
+    """--crit changes the actor core's motif statistics relative to vanilla from the same seed."""
+    props = {}
+    for crit in (False, True):
+        res = run(["--env-id", "CartPole-v1", *TINY, "--exp-name", f"x{crit}"] + (["--crit"] if crit else []), tmp_path)
+        assert res.returncode == 0, res.stderr[-3000:]
+        (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
+        ea = EventAccumulator(run_dir)
+        ea.Reload()
+        props[crit] = ea.Scalars("crit/motif_loss")[-1].value
+    assert props[True] < props[False]
+
+
+@pytest.mark.parametrize("bad,message", [
+    (["--env-id", "NoSuchEnv-v0"], "unknown env id"),
+    (["--learning-rate", "0"], "--learning-rate must be > 0"),
+    (["--seq-len", "7"], "must divide --num-steps"),
+    (["--num-minibatches", "1000"], "exceeds"),
+    (["--crit", "--reg-every", "0"], "reg_every must be >= 1"),
+])
+def test_bad_input_one_line_error(tmp_path, bad, message):
+    res = run([*TINY, *bad], tmp_path)
+    assert res.returncode != 0
+    assert message in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not glob.glob(str(tmp_path / "runs" / "*")), "nothing may be created for bad input"
