@@ -194,9 +194,11 @@ class CritConfig:
 
     crit: bool = False
     """turn the regularizer on (both terms, with the lambdas below)"""
-    lambda_motif: float = 1.0
-    """weight of L_motif (0 = criticality-only ablation)"""
-    lambda_crit: float = 0.1
+    lambda_motif: float = 30.0
+    """weight of L_motif (0 = criticality-only ablation). L_motif's gradient per weight is tiny
+    (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a weight near 1
+    leaves the proportions where they started; 30 reaches the target in a PPO run"""
+    lambda_crit: float = 10.0
     """weight of L_crit (0 = motif-only ablation)"""
     motif_target: float = 0.1
     """target proportion m* of each of the four motifs (Table 2)"""
@@ -204,9 +206,10 @@ class CritConfig:
     """gain of the soft-adjacency sigmoid (Eq. 15)"""
     motif_bias: float = 5e-2
     """|w| threshold for an edge in the soft adjacency (Eq. 15)"""
-    reg_every: int = 1
+    reg_every: int = 10
     """apply the regularizer every k-th minibatch with its weight scaled by k (lazy
-    regularization; k = 1 is exactly Algorithm 1)"""
+    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch, and
+    one call (four N x N products and their backward) costs about two PPO minibatches at N = 512"""
 
 
 def variant_name(cfg: CritConfig) -> str:

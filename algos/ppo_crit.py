@@ -354,6 +354,9 @@ def train(args: Args):
                     newvalue = agent.value(s_c)
                     logratio = newlogprob - b_logprobs[:, mb]
                     ratio = logratio.exp()
+                    if epoch == 0 and start == 0:  # weights unchanged since the rollout:
+                        # replaying chunks from stored states must give the rollout's log-probs
+                        replay_error = logratio.abs().max().item()
                     with torch.no_grad():
                         old_approx_kl = (-logratio).mean()
                         approx_kl = ((ratio - 1) - logratio).mean()
@@ -400,6 +403,7 @@ def train(args: Args):
             writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
             writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
+            writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
             if reg_stats is not None:
                 writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
                 writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)

@@ -28,21 +28,20 @@ class NormalizeObservation(gym.vector.VectorWrapper):
         return np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon),
                        -self.clip, self.clip).astype(np.float32)
 
-    def _observe(self, obs):
-        if self.update_stats:
-            self.obs_rms.update(obs)
-        return self.normalize(obs)
-
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return self._observe(obs), info
+        if self.update_stats:
+            self.obs_rms.update(obs)
+        return self.normalize(obs), info
 
     def step(self, actions):
         obs, rewards, terminations, truncations, info = self.env.step(actions)
-        if "final_obs" in info:
+        if self.update_stats:
+            self.obs_rms.update(obs)
+        if "final_obs" in info:  # same statistics as this step's observations
             info["final_obs"] = np.array([self.normalize(o) if done else o for o, done in
                                           zip(info["final_obs"], info["_final_obs"])], dtype=object)
-        return self._observe(obs), rewards, terminations, truncations, info
+        return self.normalize(obs), rewards, terminations, truncations, info
 
 
 def check_env_id(env_id: str) -> None:

@@ -43,6 +43,8 @@ def test_smoke_tags_and_model(tmp_path, env_id, crit):
     assert expected <= scalars, expected - scalars
     assert {"crit/motif_scatter_before", "crit/motif_scatter_after"} <= set(ea.Tags()["images"])
     assert ea.Scalars("crit/p4")[-1].step == 2048
+    # BPTT chunks replayed from stored hidden states (with resets) reproduce the rollout
+    assert max(e.value for e in ea.Scalars("losses/replay_logprob_error")) < 1e-4
     ckpt = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)
     assert ckpt["global_step"] == 2048 and ckpt["obs_rms"]["mean"].shape[0] > 0
     assert "actor_core.weight_hh" in ckpt["model"]
