@@ -46,11 +46,14 @@ class ResidualRNN(nn.Module):
       * ``default``: PyTorch's RNN init, every weight U(-1/sqrt(N), 1/sqrt(N)).
       * ``meanfield``: W ~ N(0, g^2/N) with g = ``gain`` (1.0, the edge of chaos of a
         random tanh network); U and b as in ``default``.
-      * ``esn``: echo state network. W and U random and frozen; W is scaled so that
-        rho(W) = ``esn_radius``. For the ``tanh`` cell that is the spectral radius of the
-        map's Jacobian at h = 0. For the residual cell the map's Jacobian is I + dt W, whose
-        spectral radius exceeds 1 for any random W with eigenvalues on both sides of the
-        imaginary axis, so the classic ESN convention rho(W) is used instead.
+      * ``esn``: echo state network. W and U random and frozen (only the heads train); W's
+        off-diagonal part is scaled so that the map's Jacobian at h = 0 has spectral radius
+        ``esn_radius``: rho(W) for the ``tanh`` cell, rho(I + dt W) for the residual cell
+        (reachable only when the diagonal damps the identity, e.g. ``self_weight = -1/dt``,
+        where I + dt W = dt * offdiag(W); otherwise found by bisection, or refused).
+    ``self_weight`` (optional) overwrites W's diagonal after the init. Theorem 2 assumes
+    negative self-weights, and with PyTorch's init alone the residual map I + W has
+    rho ~ 1.6: the state drifts and saturates. The diagonal is not part of the motif graph.
     """
 
     def __init__(self, input_size: int, hidden_size: int = 512, *, dt: float = 1.0,
@@ -74,8 +77,8 @@ class ResidualRNN(nn.Module):
                 self.weight_hh.normal_(0.0, gain / math.sqrt(hidden_size))
             if self_weight is not None:
                 self.weight_hh.diagonal().fill_(self_weight)
-            elif init == "esn":
-                self.weight_hh.mul_(esn_radius / spectral_radius(self.weight_hh))
+            if init == "esn":
+                self.weight_hh.copy_(_scale_to_radius(self.weight_hh, esn_radius, dt, cell))
                 for p in self.parameters():
                     p.requires_grad_(False)
 
@@ -101,6 +104,29 @@ class ResidualRNN(nn.Module):
                 preacts.append(a)
         out = (torch.stack(states), h)
         return out + (torch.stack(preacts),) if return_preact else out
+
+
+def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> torch.Tensor:
+    """W with its off-diagonal part scaled by c so that the map's Jacobian at 0 has rho = radius."""
+    diag = torch.diag(torch.diagonal(W))
+    off = W - diag
+    if cell == "tanh":
+        return W * (radius / spectral_radius(W))
+    base = torch.eye(W.shape[0], dtype=W.dtype) + dt * diag
+    if torch.allclose(base, torch.zeros_like(base)):  # I + dt W = dt * c * off exactly
+        return diag + off * (radius / (dt * spectral_radius(off)))
+    rho = lambda c: spectral_radius(base + dt * c * off)  # noqa: E731
+    lo, hi = 0.0, 1.0
+    if rho(lo) > radius:
+        raise ValueError(f"esn_radius {radius} is unreachable for the residual core: rho(I + dt W) "
+                         f"is already {rho(lo):.3f} with no off-diagonal weights; set self_weight "
+                         f"to -1/dt")
+    while rho(hi) < radius:
+        hi *= 2.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rho(mid) < radius else (lo, mid)
+    return diag + off * (0.5 * (lo + hi))
 
 
 # --------------------------------------------------------------------------------------

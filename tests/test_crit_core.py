@@ -191,9 +191,17 @@ def test_inits():
     N = 256
     mf = cc.ResidualRNN(3, N, init="meanfield").W
     assert abs(mf.std().item() * math.sqrt(N) - 1.0) < 0.05
-    esn = cc.ResidualRNN(3, N, init="esn", esn_radius=0.9)
-    assert abs(cc.spectral_radius(esn.W) - 0.9) < 1e-4
+    esn = cc.ResidualRNN(3, N, init="esn", esn_radius=0.9, self_weight=-1.0)
+    eye = torch.eye(N)
+    assert abs(cc.spectral_radius(eye + esn.W) - 0.9) < 1e-4  # the residual map's Jacobian
     assert not any(p.requires_grad for p in esn.parameters())
+    esn_half = cc.ResidualRNN(3, 64, init="esn", esn_radius=0.9, self_weight=-0.8)  # bisection
+    assert abs(cc.spectral_radius(torch.eye(64) + esn_half.W) - 0.9) < 1e-3
+    assert torch.allclose(esn_half.W.diagonal(), torch.full((64,), -0.8))
+    esn_tanh = cc.ResidualRNN(3, N, init="esn", cell="tanh", esn_radius=1.0)
+    assert abs(cc.spectral_radius(esn_tanh.W) - 1.0) < 1e-4
+    with pytest.raises(ValueError, match="unreachable"):
+        cc.ResidualRNN(3, 64, init="esn", esn_radius=0.9)  # rho(I + dt W) > 1 without a leak
     with pytest.raises(ValueError, match="unknown init"):
         cc.ResidualRNN(3, N, init="orthogonalish")
 

@@ -77,3 +77,21 @@ def test_bad_input_one_line_error(tmp_path, bad, message):
     assert res.returncode != 0
     assert message in res.stderr and "Traceback" not in res.stderr, res.stderr
     assert not glob.glob(str(tmp_path / "runs" / "*")), "nothing may be created for bad input"
+
+
+def test_paper_preset_with_override(tmp_path):
+    res = run([*TINY, "--preset", "paper", "--num-envs", "2", "--num-steps", "256",
+               "--num-minibatches", "4", "--gamma", "0.9"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (config,) = glob.glob(str(tmp_path / "runs" / "*" / "config.json"))
+    cfg = json.load(open(config))
+    assert cfg["learning_rate"] == 3e-5 and cfg["gae_lambda"] == 0.98 and cfg["clip_coef"] == 0.2
+    assert cfg["max_episode_steps"] == 10_000
+    assert cfg["gamma"] == 0.9 and cfg["update_epochs"] == 2  # explicit flags beat the preset
+
+
+@pytest.mark.parametrize("extra", [["--init", "esn"], ["--init", "meanfield", "--crit"],
+                                   ["--cell", "tanh", "--no-memory"]])
+def test_inits_and_cells_run(tmp_path, extra):
+    res = run([*TINY, "--env-id", "CartPole-v1", *extra], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]

@@ -1,0 +1,61 @@
+"""Summarise runs/ for the benchmark notes: steps to a score, final return, crit/ statistics.
+
+    python benchmarks/summarize.py "runs/InvertedPendulum-v5__*" --threshold 900
+"""
+
+import dataclasses
+import glob
+import os
+
+import numpy as np
+import tyro
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+
+@dataclasses.dataclass
+class Args:
+    pattern: str = "runs/*"
+    """glob of run directories"""
+    threshold: float = 900.0
+    """score: first step at which the mean of the last `window` episodic returns reaches it"""
+    window: int = 20
+    """episodes in the rolling mean"""
+
+
+def steps_to(returns, threshold, window):
+    vals = np.array([e.value for e in returns])
+    for i in range(len(vals)):
+        if i + 1 >= min(window, len(vals)) and vals[max(0, i + 1 - window):i + 1].mean() >= threshold:
+            return returns[i].step
+    return None
+
+
+def main(args: Args):
+    print(f"| run | steps to mean-{args.window} return >= {args.threshold:g} | final mean-{args.window} "
+          f"return | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
+          f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|")
+    for d in sorted(glob.glob(args.pattern)):
+        if not os.path.isdir(d):
+            continue
+        ea = EventAccumulator(d)
+        ea.Reload()
+        tags = set(ea.Tags()["scalars"])
+        if "charts/episodic_return" not in tags:
+            print(f"| {os.path.basename(d)} | no episodes logged | | | | | | |")
+            continue
+        rets = ea.Scalars("charts/episodic_return")
+        hit = steps_to(rets, args.threshold, args.window)
+        final = np.mean([e.value for e in rets[-args.window:]])
+        sps = ea.Scalars("charts/SPS")[-1].value
+        p = [ea.Scalars(f"crit/p{m}") for m in (4, 5, 9, 10)]
+        props = " ".join(f"{s[0].value:.4f}" for s in p) + " -> " + " ".join(f"{s[-1].value:.4f}" for s in p)
+        v = ea.Scalars("crit/mean_violation")
+        viol = f"{v[0].value:.3g} -> {v[-1].value:.3g} ({v[0].value / max(v[-1].value, 1e-30):.2f}x)"
+        rho = ea.Scalars("crit/rho_I_plus_dtW")[-1].value
+        lyap = ea.Scalars("crit/lyapunov_max")[-1].value if "crit/lyapunov_max" in tags else float("nan")
+        print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} | "
+              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |")
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
