@@ -97,6 +97,12 @@ class Args:
     """stop the update's epochs early above this approximate KL"""
     max_episode_steps: int | None = None
     """override the env's episode limit (the paper uses 10,000)"""
+    flicker_p: float = 0.0
+    """POMDP: probability that a whole observation is zeroed (flickering)"""
+    obs_noise_std: float = 0.0
+    """POMDP: std of Gaussian noise added to every observation entry"""
+    sensor_dropout_p: float = 0.0
+    """POMDP: probability that each observation entry is zeroed"""
 
     # Recurrent core
     hidden_size: int = 512
@@ -156,13 +162,41 @@ def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
     return layer
 
 
-class Agent(nn.Module):
-    def __init__(self, obs_dim: int, action_space: gym.Space, args: Args):
+class Encoder(nn.Module):
+    """Flattens vector observations; CleanRL's Nature CNN for image observations (Atari),
+    applied per time step in front of the recurrent cores."""
+
+    def __init__(self, obs_shape):
         super().__init__()
+        self.image = len(obs_shape) >= 2
+        if not self.image:
+            self.out_dim = int(np.prod(obs_shape))
+            return
+        channels = 1 if len(obs_shape) == 2 else obs_shape[-1]
+        self.cnn = nn.Sequential(
+            layer_init(nn.Conv2d(channels, 32, 8, stride=4)), nn.ReLU(),
+            layer_init(nn.Conv2d(32, 64, 4, stride=2)), nn.ReLU(),
+            layer_init(nn.Conv2d(64, 64, 3, stride=1)), nn.ReLU(), nn.Flatten())
+        with torch.no_grad():
+            self.out_dim = self.cnn(torch.zeros(1, channels, *obs_shape[:2])).shape[1]
+
+    def forward(self, obs):  # [T, B, *obs_shape] -> [T, B, out_dim]
+        if not self.image:
+            return obs.flatten(2)
+        T, B = obs.shape[:2]
+        x = obs.reshape(T * B, *obs.shape[2:]) / 255.0
+        x = x.unsqueeze(1) if x.dim() == 3 else x.permute(0, 3, 1, 2)
+        return self.cnn(x).reshape(T, B, -1)
+
+
+class Agent(nn.Module):
+    def __init__(self, obs_shape, action_space: gym.Space, args: Args):
+        super().__init__()
+        self.encoder = Encoder(obs_shape)  # shared by actor and critic
         core = dict(hidden_size=args.hidden_size, dt=args.dt, init=args.init, cell=args.cell,
                     self_weight=args.self_weight)
-        self.actor_core = crit_core.ResidualRNN(obs_dim, **core)  # the regularized core
-        self.critic_core = crit_core.ResidualRNN(obs_dim, **core)
+        self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, **core)  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, **core)
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
         self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
@@ -172,12 +206,13 @@ class Agent(nn.Module):
         self.readout = args.readout
 
     def features(self, core, x, h, starts=None):
-        """Run one core over a sequence: (what the head reads [T, B, N], last state)."""
+        """Run one core over a sequence of encoded observations: (what the head reads, last state)."""
         states, h, preact = core(x, h, starts, return_preact=True)
         return (torch.tanh(preact) if self.readout == "update" else states), h
 
-    def run_cores(self, x, h_a, h_c, starts):
-        """Both cores over a sequence: (actor features, critic features, last h_a, last h_c)."""
+    def run_cores(self, obs, h_a, h_c, starts):
+        """Encoder and both cores over a sequence: (actor features, critic features, last h_a, h_c)."""
+        x = self.encoder(obs)
         s_a, h_a = self.features(self.actor_core, x, h_a, starts)
         s_c, h_c = self.features(self.critic_core, x, h_c, starts)
         return s_a, s_c, h_a, h_c
@@ -206,7 +241,7 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
         obs, h_prev, starts = rollout
         h_prev = h_prev * (1.0 - starts).unsqueeze(-1)
         with torch.no_grad():
-            preact = obs @ core.weight_ih.T + core.bias + h_prev @ core.W.T
+            preact = agent.encoder(obs) @ core.weight_ih.T + core.bias + h_prev @ core.W.T
         hidden = h_prev
     diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
                                  hidden=hidden)
@@ -245,11 +280,11 @@ def train(args: Args):
 
     envs = make_vector_env(args.env_id, args.num_envs, args.seed, gamma=args.gamma,
                            run_dir=run_dir, capture_video=args.capture_video,
-                           max_episode_steps=args.max_episode_steps)
-    if not isinstance(envs.single_observation_space, gym.spaces.Box):
-        raise ValueError(f"{args.env_id}: observation space {envs.single_observation_space} is not a Box")
-    obs_dim = int(np.prod(envs.single_observation_space.shape))
-    agent = Agent(obs_dim, envs.single_action_space, args).to(device)
+                           max_episode_steps=args.max_episode_steps,
+                           sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std,
+                                             dropout_p=args.sensor_dropout_p))
+    obs_shape = envs.single_observation_space.shape
+    agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad],
                                  lr=args.learning_rate, eps=1e-5)
 
@@ -266,7 +301,7 @@ def train(args: Args):
     # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
     E, T, N = args.num_envs, args.num_steps, args.hidden_size
-    obs_buf = torch.zeros((T, E, obs_dim), device=device)
+    obs_buf = torch.zeros((T, E) + obs_shape, device=device)
     act_shape = () if agent.discrete else envs.single_action_space.shape
     actions = torch.zeros((T, E) + act_shape, device=device)
     logprobs, rewards, values, starts, ends = (torch.zeros((T, E), device=device) for _ in range(5))
@@ -303,7 +338,7 @@ def train(args: Args):
                     idx = np.flatnonzero(trunc & ~term)
                     final = torch.tensor(np.stack(infos["final_obs"][idx]), dtype=torch.float32, device=device)
                     with torch.no_grad():
-                        s_final, _ = agent.features(agent.critic_core, final[None], h_c[idx])
+                        s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_c[idx])
                         reward[idx] += args.gamma * agent.value(s_final[0])
                 rewards[step] = reward
                 ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
@@ -319,7 +354,7 @@ def train(args: Args):
 
             # GAE (truncations were already bootstrapped into the reward above)
             with torch.no_grad():
-                s_c, _ = agent.features(agent.critic_core, next_obs[None], h_c, next_start[None])
+                s_c, _ = agent.features(agent.critic_core, agent.encoder(next_obs[None]), h_c, next_start[None])
                 next_value = agent.value(s_c[0])
                 advantages = torch.zeros_like(rewards)
                 lastgaelam = 0

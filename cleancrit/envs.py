@@ -13,6 +13,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.wrappers.utils import RunningMeanStd
 
+from cleancrit.pomdp import SensorNoise
+
 
 class NormalizeObservation(gym.vector.VectorWrapper):
     """Running mean/std observation normalisation, clipped to +-clip, for SAME_STEP vector
@@ -44,8 +46,26 @@ class NormalizeObservation(gym.vector.VectorWrapper):
         return self.normalize(obs), rewards, terminations, truncations, info
 
 
+def register_family(env_id: str) -> None:
+    """Import the package that registers env_id's family (imports are slow, so only on demand)."""
+    if env_id.startswith("ALE/"):
+        import ale_py
+
+        gym.register_envs(ale_py)
+    elif env_id.startswith(("MiniGrid", "BabyAI")):
+        import minigrid  # noqa: F401  (registers on import)
+    elif env_id not in gym.registry:
+        try:
+            import gymnasium_robotics
+
+            gym.register_envs(gymnasium_robotics)
+        except ImportError:
+            pass
+
+
 def check_env_id(env_id: str) -> None:
     """Raise ValueError with a one-line message if Gymnasium does not know env_id."""
+    register_family(env_id)
     try:
         gym.spec(env_id)
     except gym.error.Error as e:
@@ -53,18 +73,34 @@ def check_env_id(env_id: str) -> None:
 
 
 def make_env(env_id: str, idx: int, run_dir: str | None = None, capture_video: bool = False,
-             max_episode_steps: int | None = None):
-    """Thunk building one sub-environment (CleanRL style)."""
+             max_episode_steps: int | None = None, sensor_noise: dict | None = None):
+    """Thunk building one sub-environment (CleanRL style), by family:
+    * Atari (``ALE/...``): standard preprocessing (noop starts, frame skip 4, 84x84 grayscale,
+      no life-loss terminals) and no frame stacking: the recurrent core is the memory.
+    * MiniGrid / BabyAI: the agent's partial egocentric view as its compact symbolic encoding
+      (object, colour, state per cell: 7x7x3 small integers, flattened), not pixels.
+    * Dict observations (gymnasium-robotics, e.g. PointMaze): flattened.
+    ``sensor_noise``: keyword arguments of cleancrit.pomdp.SensorNoise, applied when non-zero."""
 
     def thunk():
         kwargs = {"max_episode_steps": max_episode_steps} if max_episode_steps else {}
-        if capture_video and idx == 0 and run_dir:
-            env = gym.make(env_id, render_mode="rgb_array", **kwargs)
-            env = gym.wrappers.RecordVideo(env, f"{run_dir}/videos")
+        render = {"render_mode": "rgb_array"} if capture_video and idx == 0 and run_dir else {}
+        if env_id.startswith("ALE/"):
+            env = gym.make(env_id, frameskip=1, **render, **kwargs)
+            env = gym.wrappers.AtariPreprocessing(env, noop_max=30, frame_skip=4, screen_size=84,
+                                                  terminal_on_life_loss=False, grayscale_obs=True)
         else:
-            env = gym.make(env_id, **kwargs)
+            env = gym.make(env_id, **render, **kwargs)
+        if render:
+            env = gym.wrappers.RecordVideo(env, f"{run_dir}/videos")
+        if env_id.startswith(("MiniGrid", "BabyAI")):
+            from minigrid.wrappers import ImgObsWrapper
+
+            env = gym.wrappers.FlattenObservation(ImgObsWrapper(env))
         if isinstance(env.observation_space, gym.spaces.Dict):
             env = gym.wrappers.FlattenObservation(env)
+        if sensor_noise and any(sensor_noise.values()):
+            env = SensorNoise(env, **sensor_noise)
         return env
 
     return thunk
@@ -72,21 +108,26 @@ def make_env(env_id: str, idx: int, run_dir: str | None = None, capture_video: b
 
 def make_vector_env(env_id: str, num_envs: int, seed: int, *, gamma: float = 0.99,
                     normalize: bool = True, run_dir: str | None = None,
-                    capture_video: bool = False, max_episode_steps: int | None = None):
-    """SyncVectorEnv (SAME_STEP autoreset) with episode statistics and, for Box
-    observations/actions, CleanRL's continuous-control stack: action clipping, observation
-    normalisation (clipped to +-10) and reward scaling (clipped to +-10)."""
+                    capture_video: bool = False, max_episode_steps: int | None = None,
+                    sensor_noise: dict | None = None):
+    """SyncVectorEnv (SAME_STEP autoreset) with episode statistics (raw returns), action
+    clipping for Box actions, observation normalisation (clipped to +-10) for vector
+    observations, and reward scaling (clipped to +-10), as CleanRL's continuous PPO."""
     check_env_id(env_id)
     envs = gym.vector.SyncVectorEnv(
-        [make_env(env_id, i, run_dir, capture_video, max_episode_steps) for i in range(num_envs)],
+        [make_env(env_id, i, run_dir, capture_video, max_episode_steps, sensor_noise)
+         for i in range(num_envs)],
         autoreset_mode=AutoresetMode.SAME_STEP)
     envs = gym.wrappers.vector.RecordEpisodeStatistics(envs)
     if not isinstance(envs.single_action_space, (gym.spaces.Box, gym.spaces.Discrete)):
         raise ValueError(f"{env_id}: action space {envs.single_action_space} is not Box or Discrete")
+    if not isinstance(envs.single_observation_space, gym.spaces.Box):
+        raise ValueError(f"{env_id}: observation space {envs.single_observation_space} is not a Box")
     if isinstance(envs.single_action_space, gym.spaces.Box):
         envs = gym.wrappers.vector.ClipAction(envs)
-    if normalize and isinstance(envs.single_observation_space, gym.spaces.Box):
-        envs = NormalizeObservation(envs)
+    if normalize:
+        if len(envs.single_observation_space.shape) == 1:  # images are scaled by the encoder
+            envs = NormalizeObservation(envs)
         envs = gym.wrappers.vector.NormalizeReward(envs, gamma=gamma)
         envs = gym.wrappers.vector.TransformReward(envs, lambda r: np.clip(r, -10, 10))
     envs.action_space.seed(seed)

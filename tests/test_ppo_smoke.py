@@ -95,3 +95,23 @@ def test_paper_preset_with_override(tmp_path):
 def test_inits_and_cells_run(tmp_path, extra):
     res = run([*TINY, "--env-id", "CartPole-v1", *extra], tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
+
+
+@pytest.mark.parametrize("env_id", ["cleancrit/HalfCheetah-P-v5", "MiniGrid-MemoryS7-v0", "ALE/Pong-v5",
+                                    "PointMaze_UMaze-v3", "cleancrit/CartPoleNoVel-v1"])
+@pytest.mark.parametrize("crit", [False, True])
+def test_env_families_run(tmp_path, env_id, crit):
+    args = ["--env-id", env_id, "--total-timesteps", "512", "--num-envs", "2", "--num-steps", "128",
+            "--hidden-size", "32", "--num-minibatches", "2", "--update-epochs", "1"]
+    res = run(args + (["--crit"] if crit else []), tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
+    assert os.path.basename(run_dir).startswith(env_id.replace("/", "-") + "__")
+    ea = EventAccumulator(run_dir)
+    ea.Reload()
+    assert {"crit/p4", "crit/lyapunov_max", "losses/policy_loss"} <= set(ea.Tags()["scalars"])
+
+
+def test_sensor_noise_flags(tmp_path):
+    res = run([*TINY, "--flicker-p", "1.5"], tmp_path)
+    assert res.returncode != 0 and "probability" in res.stderr and "Traceback" not in res.stderr
