@@ -43,7 +43,8 @@ class ResidualRNN(nn.Module):
 
     ``cell="tanh"`` gives the plain ``h' = tanh(W h + U x + b)`` for comparison only.
     Inits (SPEC §1):
-      * ``default``: PyTorch's RNN init, every weight U(-1/sqrt(N), 1/sqrt(N)).
+      * ``default``: PyTorch's RNN init for W and b, U(-1/sqrt(N), 1/sqrt(N)); the input
+        weights U(-1/sqrt(input_size), 1/sqrt(input_size)) as nn.Linear's (see below).
       * ``meanfield``: W ~ N(0, g^2/N) with g = ``gain`` (1.0, the edge of chaos of a
         random tanh network); U and b as in ``default``.
       * ``esn``: echo state network. W and U random and frozen (only the heads train); W's
@@ -70,7 +71,11 @@ class ResidualRNN(nn.Module):
         self.init = init
         bound = 1.0 / math.sqrt(hidden_size)
         self.weight_hh = nn.Parameter(torch.empty(hidden_size, hidden_size).uniform_(-bound, bound))
-        self.weight_ih = nn.Parameter(torch.empty(hidden_size, input_size).uniform_(-bound, bound))
+        # Input weights scale with the fan-in, as nn.Linear's: PyTorch's RNN init (bound
+        # 1/sqrt(N)) makes the drive U x vanish for small observations (|U x| ~ 0.05 for a
+        # 4-d input at N = 512), and the policy then barely moves. W keeps the RNN init.
+        in_bound = 1.0 / math.sqrt(input_size)
+        self.weight_ih = nn.Parameter(torch.empty(hidden_size, input_size).uniform_(-in_bound, in_bound))
         self.bias = nn.Parameter(torch.empty(hidden_size).uniform_(-bound, bound))
         with torch.no_grad():
             if init == "meanfield":

@@ -106,7 +106,12 @@ class Args:
 
     # Recurrent core
     hidden_size: int = 512
-    """N, the number of recurrent units of each core"""
+    """N, the number of recurrent units of the actor's (regularized) core"""
+    critic_hidden_size: int | None = None
+    """units of the critic's core (None: same as hidden_size)"""
+    critic_cell: Literal["residual", "tanh"] = "tanh"
+    """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
+    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/)"""
     dt: float = 1.0
     """Euler step of the residual core"""
     init: Literal["default", "meanfield", "esn"] = "default"
@@ -153,6 +158,11 @@ def validate(args: Args) -> None:
     if args.num_minibatches > num_seqs:
         raise ValueError(f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
                          f"of length {args.seq_len} in a rollout")
+    if args.critic_hidden_size is not None and args.critic_hidden_size <= 0:
+        raise ValueError(f"--critic-hidden-size must be > 0, got {args.critic_hidden_size}")
+    for name in ("flicker_p", "sensor_dropout_p"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
     crit_core.validate_config(args.reg)
 
 
@@ -193,16 +203,18 @@ class Agent(nn.Module):
     def __init__(self, obs_shape, action_space: gym.Space, args: Args):
         super().__init__()
         self.encoder = Encoder(obs_shape)  # shared by actor and critic
-        core = dict(hidden_size=args.hidden_size, dt=args.dt, init=args.init, cell=args.cell,
-                    self_weight=args.self_weight)
-        self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, **core)  # the regularized core
-        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, **core)
+        core = dict(dt=args.dt, init=args.init, self_weight=args.self_weight)
+        critic_size = args.critic_hidden_size or args.hidden_size
+        self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, args.hidden_size, cell=args.cell,
+                                                **core)  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, critic_size,
+                                                 cell=args.critic_cell, **core)
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
         self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
         if not self.discrete:
             self.actor_logstd = nn.Parameter(torch.zeros(1, n_out))
-        self.critic_head = layer_init(nn.Linear(args.hidden_size, 1), std=1.0)
+        self.critic_head = layer_init(nn.Linear(critic_size, 1), std=1.0)
         self.readout = args.readout
 
     def features(self, core, x, h, starts=None):
@@ -305,13 +317,14 @@ def train(args: Args):
     act_shape = () if agent.discrete else envs.single_action_space.shape
     actions = torch.zeros((T, E) + act_shape, device=device)
     logprobs, rewards, values, starts, ends = (torch.zeros((T, E), device=device) for _ in range(5))
-    h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, N), device=device)
+    Nc = agent.critic_core.hidden_size
+    h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, Nc), device=device)
 
     global_step, start_time = 0, time.time()
     recent_returns = deque(maxlen=20)
     next_obs = torch.tensor(envs.reset(seed=args.seed)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
-    h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, N, device=device)
+    h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
     reg_stats, minibatch_count = None, 0
     log_scatter(writer, agent, args, 0, "before")
     log_diagnostics(writer, agent, args, 0)
@@ -374,7 +387,7 @@ def train(args: Args):
                 return x.reshape(T // L, L, E, *x.shape[2:]).transpose(0, 1).reshape(L, -1, *x.shape[2:])
             b_obs, b_starts, b_actions, b_logprobs, b_adv, b_returns, b_values = map(
                 chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values))
-            b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, N)
+            b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
             num_seqs = b_obs.shape[1]
             mb_seqs = num_seqs // args.num_minibatches
             clipfracs = []
