@@ -278,7 +278,7 @@ def save(run_dir, agent, args, envs, global_step):
 def train(args: Args):
     variant = crit_core.variant_name(args.reg)
     exp_name = args.exp_name or f"ppo_{variant}" + ("" if args.init == "default" else f"_{args.init}")
-    run_name = f"{args.env_id.replace('/', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+    run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
     run_dir = f"runs/{run_name}"
     batch_size = args.num_envs * args.num_steps
     num_updates = max(1, args.total_timesteps // batch_size)
@@ -340,6 +340,9 @@ def train(args: Args):
                 h_actor_buf[step], h_critic_buf[step] = h_a, h_c
                 with torch.no_grad():
                     s_a, s_c, h_a, h_c = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
+                    if not (torch.isfinite(h_a).all() and torch.isfinite(h_c).all()):
+                        what = "the observation" if not torch.isfinite(next_obs).all() else "a recurrent state"
+                        raise FloatingPointError(f"{what} went non-finite at step {global_step}")
                     dist = agent.dist(s_a[0])
                     action = dist.sample()
                     logprobs[step] = agent.log_prob(dist, action)
@@ -349,7 +352,8 @@ def train(args: Args):
                 reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
                 if trunc.any():  # bootstrap time-limit ends from the true last observation
                     idx = np.flatnonzero(trunc & ~term)
-                    final = torch.tensor(np.stack(infos["final_obs"][idx]), dtype=torch.float32, device=device)
+                    final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
+                                         device=device)
                     with torch.no_grad():
                         s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_c[idx])
                         reward[idx] += args.gamma * agent.value(s_final[0])
@@ -423,6 +427,9 @@ def train(args: Args):
                     entropy_loss = entropy.mean()
                     loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
 
+                    if not torch.isfinite(loss):  # stop before the weights are touched
+                        raise FloatingPointError(f"PPO loss is {loss.item()} at step {global_step} "
+                                                 f"(policy {pg_loss.item()}, value {v_loss.item()})")
                     optimizer.zero_grad()
                     loss.backward()
                     nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
@@ -434,6 +441,8 @@ def train(args: Args):
                             minibatch_count % args.reg.reg_every == 0:
                         reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg,
                                                                     scale=args.reg.reg_every)
+                        if not torch.isfinite(reg_loss):
+                            raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
                         reg_loss.backward()
                     minibatch_count += 1
                     optimizer.step()
@@ -478,8 +487,10 @@ def main():
     try:
         validate(args)
         train(args)
-    except ValueError as e:
+    except (ValueError, FloatingPointError) as e:
         sys.exit(f"ppo_crit.py: error: {e}")
+    except KeyboardInterrupt:
+        sys.exit("ppo_crit.py: interrupted; the model trained so far is saved in the run directory")
 
 
 if __name__ == "__main__":

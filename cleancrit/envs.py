@@ -8,6 +8,8 @@ recurrent state is zeroed before it) and bootstrap truncated episodes from ``fin
 
 from __future__ import annotations
 
+import importlib
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
@@ -41,8 +43,10 @@ class NormalizeObservation(gym.vector.VectorWrapper):
         if self.update_stats:
             self.obs_rms.update(obs)
         if "final_obs" in info:  # same statistics as this step's observations
-            info["final_obs"] = np.array([self.normalize(o) if done else o for o, done in
-                                          zip(info["final_obs"], info["_final_obs"])], dtype=object)
+            final = np.empty(len(info["final_obs"]), dtype=object)  # 1-D, one entry per env
+            for i, (o, done) in enumerate(zip(info["final_obs"], info["_final_obs"])):
+                final[i] = self.normalize(o) if done else o
+            info["final_obs"] = final
         return self.normalize(obs), rewards, terminations, truncations, info
 
 
@@ -64,10 +68,17 @@ def register_family(env_id: str) -> None:
 
 
 def check_env_id(env_id: str) -> None:
-    """Raise ValueError with a one-line message if Gymnasium does not know env_id."""
-    register_family(env_id)
+    """Raise ValueError with a one-line message if Gymnasium does not know env_id.
+    ``module:EnvId`` (Gymnasium's syntax for a user's own env) imports ``module`` first."""
+    module, _, name = env_id.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise ValueError(f"cannot import {module!r} for env id {env_id!r}: {e}") from None
+    register_family(name)
     try:
-        gym.spec(env_id)
+        gym.spec(name)
     except gym.error.Error as e:
         raise ValueError(f"unknown env id {env_id!r} ({type(e).__name__}: {e})") from None
 

@@ -115,3 +115,24 @@ def test_env_families_run(tmp_path, env_id, crit):
 def test_sensor_noise_flags(tmp_path):
     res = run([*TINY, "--flicker-p", "1.5"], tmp_path)
     assert res.returncode != 0 and "probability" in res.stderr and "Traceback" not in res.stderr
+
+
+def run_with_tests_on_path(args, cwd):
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)
+    return subprocess.run([sys.executable, SCRIPT, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env=env)
+
+
+def test_nan_observation_stops_cleanly_and_keeps_model(tmp_path):
+    res = run_with_tests_on_path([*TINY, "--env-id", "tests.faulty_envs:NanObs-v0"], tmp_path)
+    assert res.returncode != 0
+    assert "the observation went non-finite at step" in res.stderr and "Traceback" not in res.stderr
+    (model,) = glob.glob(str(tmp_path / "runs" / "*" / "model.pt"))
+    weights = torch.load(model, weights_only=False)["model"]
+    assert all(torch.isfinite(w).all() for w in weights.values())
+
+
+def test_all_envs_truncating_on_the_same_step(tmp_path):
+    """Every env hits its time limit together (an object array of equal-shaped final_obs)."""
+    res = run_with_tests_on_path([*TINY, "--env-id", "tests.faulty_envs:SyncTrunc-v0"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]

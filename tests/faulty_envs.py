@@ -1,0 +1,29 @@
+"""Envs that misbehave on purpose, for tests (``--env-id tests.faulty_envs:NanObs-v0``)."""
+
+import gymnasium as gym
+import numpy as np
+
+
+class NanObsEnv(gym.Env):
+    """A 3-d observation that turns NaN after ``nan_after`` steps."""
+
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def __init__(self, nan_after: int = 300):
+        self.nan_after, self.t = nan_after, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.np_random.normal(size=3).astype(np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        obs = self.np_random.normal(size=3).astype(np.float32)
+        if self.t > self.nan_after:
+            obs[:] = np.nan
+        return obs, 1.0, False, self.t % 50 == 0, {}
+
+
+gym.register("NanObs-v0", entry_point=NanObsEnv)
+gym.register("SyncTrunc-v0", entry_point=NanObsEnv, kwargs={"nan_after": 10**9})
