@@ -20,6 +20,8 @@ class Args:
     """score: first step at which the mean of the last `window` episodic returns reaches it"""
     window: int = 20
     """episodes in the rolling mean"""
+    success: bool = False
+    """also report the success rate of the last 100 episodes (return > 0, as in MiniGrid)"""
 
 
 def steps_to(returns, threshold, window):
@@ -53,8 +55,12 @@ def main(args: Args):
         viol = f"{v[0].value:.3g} -> {v[-1].value:.3g} ({v[0].value / max(v[-1].value, 1e-30):.2f}x)"
         rho = ea.Scalars("crit/rho_I_plus_dtW")[-1].value
         lyap = ea.Scalars("crit/lyapunov_max")[-1].value if "crit/lyapunov_max" in tags else float("nan")
+        success = ""
+        if args.success:
+            last = [e.value for e in rets[-100:]]
+            success = f" success {np.mean([r > 0 for r in last]):.2f} of the last {len(last)} episodes |"
         print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} | "
-              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |")
+              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}")
 
 
 if __name__ == "__main__":
