@@ -129,6 +129,10 @@ class Args:
     # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)
     """criticality regularizer"""
+    reg_optimizer: Literal["shared", "separate"] = "shared"
+    """'shared': the regularizer's gradient joins PPO's in one Adam step (Algorithm 1).
+    'separate' (experimental): it gets its own Adam on W, so Adam's per-weight normalisation
+    of the policy gradient is not swamped by the regularizer's gradient"""
     diag_every: int = 10
     """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
 
@@ -299,6 +303,10 @@ def train(args: Args):
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad],
                                  lr=args.learning_rate, eps=1e-5)
+    optimizers = [optimizer]
+    if args.reg_optimizer == "separate" and args.reg.crit and agent.actor_core.W.requires_grad:
+        reg_optimizer = torch.optim.Adam([agent.actor_core.W], lr=args.learning_rate, eps=1e-5)
+        optimizers.append(reg_optimizer)
 
     os.makedirs(run_dir, exist_ok=True)
     writer = SummaryWriter(run_dir)
@@ -332,7 +340,8 @@ def train(args: Args):
     try:
         for update in range(1, num_updates + 1):
             if args.anneal_lr:
-                optimizer.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * args.learning_rate
+                for opt in optimizers:
+                    opt.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * args.learning_rate
 
             for step in range(T):
                 global_step += E
@@ -355,7 +364,8 @@ def train(args: Args):
                     final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
                                          device=device)
                     with torch.no_grad():
-                        s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_c[idx])
+                        h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
+                        s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_final)
                         reward[idx] += args.gamma * agent.value(s_final[0])
                 rewards[step] = reward
                 ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
@@ -443,9 +453,17 @@ def train(args: Args):
                                                                     scale=args.reg.reg_every)
                         if not torch.isfinite(reg_loss):
                             raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
-                        reg_loss.backward()
+                        if args.reg_optimizer == "separate":
+                            optimizer.step()
+                            optimizer.zero_grad()
+                            reg_loss.backward()
+                            reg_optimizer.step()
+                        else:
+                            reg_loss.backward()
+                            optimizer.step()
+                    else:
+                        optimizer.step()
                     minibatch_count += 1
-                    optimizer.step()
                 if args.target_kl is not None and approx_kl > args.target_kl:
                     break
 
