@@ -249,6 +249,15 @@ class Agent(nn.Module):
         return self.critic_head(critic_states).squeeze(-1)
 
 
+def regularizer_backward(agent, args, global_step):
+    """Backpropagate the regularizer into the actor core's W; return its statistics."""
+    reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg, scale=args.reg.reg_every)
+    if not torch.isfinite(reg_loss):
+        raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
+    reg_loss.backward()
+    return reg_stats
+
+
 def log_diagnostics(writer, agent, args, step, rollout=None):
     """Every SPEC §4 diagnostic of the actor's core under crit/ (vanilla runs too)."""
     core = agent.actor_core
@@ -447,22 +456,15 @@ def train(args: Args):
                     # actor's core; every reg_every-th minibatch with weight x reg_every (lazy).
                     # Its gradient is added after PPO's gradient clipping: clipping the sum
                     # would shrink the policy gradient whenever the regularizer is large.
-                    if args.reg.crit and agent.actor_core.W.requires_grad and \
-                            minibatch_count % args.reg.reg_every == 0:
-                        reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg,
-                                                                    scale=args.reg.reg_every)
-                        if not torch.isfinite(reg_loss):
-                            raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
-                        if args.reg_optimizer == "separate":
-                            optimizer.step()
-                            optimizer.zero_grad()
-                            reg_loss.backward()
-                            reg_optimizer.step()
-                        else:
-                            reg_loss.backward()
-                            optimizer.step()
-                    else:
-                        optimizer.step()
+                    regularize_now = args.reg.crit and agent.actor_core.W.requires_grad and \
+                        minibatch_count % args.reg.reg_every == 0
+                    if regularize_now and args.reg_optimizer == "shared":
+                        reg_stats = regularizer_backward(agent, args, global_step)
+                    optimizer.step()
+                    if regularize_now and args.reg_optimizer == "separate":
+                        reg_optimizer.zero_grad()
+                        reg_stats = regularizer_backward(agent, args, global_step)
+                        reg_optimizer.step()
                     minibatch_count += 1
                 if args.target_kl is not None and approx_kl > args.target_kl:
                     break

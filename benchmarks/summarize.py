@@ -42,8 +42,9 @@ def main(args: Args):
         ea = EventAccumulator(d)
         ea.Reload()
         tags = set(ea.Tags()["scalars"])
-        if "charts/episodic_return" not in tags:
-            print(f"| {os.path.basename(d)} | no episodes logged | | | | | | |")
+        needed = {"charts/episodic_return", "charts/SPS", "crit/mean_violation", "crit/rho_I_plus_dtW"}
+        if not needed <= tags:
+            print(f"| {os.path.basename(d)} | missing tags: {', '.join(sorted(needed - tags))} | | | | | | |")
             continue
         rets = ea.Scalars("charts/episodic_return")
         hit = steps_to(rets, args.threshold, args.window)
