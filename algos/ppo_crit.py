@@ -32,7 +32,7 @@ from torch.distributions import Categorical, Normal
 from torch.utils.tensorboard import SummaryWriter
 
 import crit_core
-from cleancrit.envs import make_vector_env, obs_normalizer, obs_rms_state
+from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import motif_scatter_figure
 
 
