@@ -194,21 +194,23 @@ def pair_violation(W: torch.Tensor) -> torch.Tensor:
     return (W * W.T - torch.outer(d, d)) ** 2
 
 
-def _crit_from_terms(W, W3, M, counts):
-    motif_weight = (W3 * M).detach()  # how many critical motifs each pair (i, j) sits in
-    cri = (pair_violation(W) * W3 * M).sum(dim=(1, 2))  # Cri_4, Cri_5, Cri_9, Cri_10 (Eq. 18)
+def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor):
+    """(L_crit, (Cri_4, Cri_5, Cri_9, Cri_10)) from motif_weights = W3 * M_k, [4, N, N]."""
+    Q = pair_violation(W)
+    cri = (Q * motif_weights).sum(dim=(1, 2))  # Eq. 18
     # L_crit (SPEC §3 leaves the normalisation open): the mean violation over motifs,
     # sum_k Cri_k / sum_k Num_k, with the motif weights held constant. Its gradient then
     # moves each motif's weights towards w_ij w_ji = w_ii w_jj; it cannot lower the loss by
     # deleting motifs (the motif structure is L_motif's job), and it does not grow with N.
-    loss = (pair_violation(W) * motif_weight).sum() / motif_weight.sum().clamp_min(1e-12)
+    per_pair = motif_weights.detach().sum(dim=0)  # how many critical motifs each pair sits in
+    loss = (Q * per_pair).sum() / per_pair.sum().clamp_min(1e-12)
     return loss, cri
 
 
 def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
     """(Cri_4, Cri_5, Cri_9, Cri_10) of Eq. 18, differentiable in W."""
     W3, M = _pair_masks_and_paths(W, amp, bias)
-    return (pair_violation(W) * W3 * M).sum(dim=(1, 2))
+    return _crit_from_terms(W, W3 * M)[1]
 
 
 def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
@@ -216,7 +218,7 @@ def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -
     critical motifs, differentiated through the weights' values only (motif weights held
     constant). Zero iff w_ij w_ji = w_ii w_jj on every pair that sits in a motif."""
     W3, M = _pair_masks_and_paths(W, amp, bias)
-    return _crit_from_terms(W, W3, M, None)[0]
+    return _crit_from_terms(W, W3 * M)[0]
 
 
 @dataclass
@@ -227,7 +229,7 @@ class CritConfig:
     """turn the regularizer on (both terms, with the lambdas below)"""
     lambda_motif: float = 30.0
     """weight of L_motif (0 = criticality-only ablation). L_motif's gradient per weight is tiny
-    (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a weight near 1
+    (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a lambda near 1
     leaves the proportions where they started; 30 reaches the target in a PPO run"""
     lambda_crit: float = 10.0
     """weight of L_crit (0 = motif-only ablation)"""
@@ -271,10 +273,11 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
     ``mean_violation`` = sum_k Cri_k / sum_k Num_k (equal to L_crit's value)."""
     W3, M = _pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
-    counts = (W3 * M).sum(dim=(1, 2))
+    motif_weights = W3 * M
+    counts = motif_weights.sum(dim=(1, 2))
     props = _proportions_from_counts(counts, W.shape[0])
     l_motif = ((props - cfg.motif_target) ** 2).sum()
-    l_crit, cri = _crit_from_terms(W, W3, M, counts)
+    l_crit, cri = _crit_from_terms(W, motif_weights)
     loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
     stats = {"proportions": props.detach(), "counts": counts.detach(),
              "motif_loss": l_motif.detach(), "criticality_loss": l_crit.detach(),
