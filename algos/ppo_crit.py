@@ -319,7 +319,7 @@ def train(args: Args):
 
     os.makedirs(run_dir, exist_ok=True)
     writer = SummaryWriter(run_dir)
-    config = dataclasses.asdict(args) | {"variant": variant, "run_name": run_name}
+    config = dataclasses.asdict(args) | {"algo": "ppo", "variant": variant, "run_name": run_name}
     writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
                     "\n".join(f"|{k}|{v}|" for k, v in config.items()))
     with open(f"{run_dir}/config.json", "w") as f:
@@ -493,6 +493,9 @@ def train(args: Args):
             print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
                   f"p4..p10 {diag['p4']:.3f} {diag['p5']:.3f} {diag['p9']:.3f} {diag['p10']:.3f} | "
                   f"rho(I+dtW) {diag['rho_I_plus_dtW']:.3f}", flush=True)
+        with open(f"{run_dir}/done.json", "w") as f:  # marks a run that finished (sweeps skip it)
+            json.dump({"global_step": global_step, "wall_time_s": time.time() - start_time,
+                       "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
     finally:  # whatever happened, what was trained so far stays on disk
         if args.save_model:
             print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
