@@ -98,12 +98,13 @@ class ResidualRNN(nn.Module):
         it). Returns (states [T, B, N], last state [B, N]) and, if asked, pre-activations."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
         W_T = self.weight_hh.T
+        keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
         states, preacts = [], []
-        for t in range(x.shape[0]):
-            if starts is not None:
-                h = h * (1.0 - starts[t].to(h.dtype)).unsqueeze(-1)
+        for t in range(x.shape[0]):  # few ops per step: a sequential loop is overhead-bound
+            if keep is not None:
+                h = h * keep[t]
             a = torch.addmm(drive[t], h, W_T)
-            h = h + self.dt * torch.tanh(a) if self.cell == "residual" else torch.tanh(a)
+            h = torch.add(h, torch.tanh(a), alpha=self.dt) if self.cell == "residual" else torch.tanh(a)
             states.append(h)
             if return_preact:
                 preacts.append(a)

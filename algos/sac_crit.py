@@ -1,0 +1,419 @@
+"""Recurrent SAC with the criticality regularizer, CleanRL style.
+
+    python algos/sac_crit.py --crit                  # motif + criticality regularizer on the actor
+    python algos/sac_crit.py                         # vanilla: same nets, same crit/ diagnostics
+    python algos/sac_crit.py --env-id cleancrit/HalfCheetah-P-v5 --no-memory   # recurrence cut off
+
+The actor and each of the twin critics own a recurrent core (crit_core.ResidualRNN) reading the
+observation and the previous action; only the actor's core is regularized. Training samples
+windows of ``burn_in + seq_len`` steps from a sequence replay buffer (cleancrit/replay.py: states
+recomputed from zero with a masked burn-in, resets at episode starts); a tanh-squashed Gaussian
+policy, clipped double Q and automatic entropy tuning as in Haarnoja et al. (2018).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import dataclasses
+import json
+import os
+import random
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn as nn
+import tyro
+from torch.utils.tensorboard import SummaryWriter
+
+import crit_core
+from cleancrit.envs import make_vector_env
+from cleancrit.plots import motif_scatter_figure
+from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
+
+
+@dataclass
+class Args:
+    exp_name: str = ""
+    """experiment name; default 'sac_<variant>' (vanilla, motif, criticality, motif+criticality,
+    with the init appended when it is not 'default')"""
+    seed: int = 1
+    """seed of the experiment"""
+    torch_deterministic: bool = True
+    """sets torch.backends.cudnn.deterministic"""
+    cuda: bool = True
+    """use CUDA when it is available"""
+    threads: int = 1
+    """torch CPU threads; 1 is fastest when several runs share a machine"""
+    capture_video: bool = False
+    """record videos of the first env to runs/<run_name>/videos"""
+    save_model: bool = True
+    """save model.pt (weights and config) under runs/<run_name>"""
+
+    # Algorithm
+    env_id: str = "InvertedPendulum-v5"
+    """the id of the environment (continuous actions)"""
+    total_timesteps: int = 100_000
+    """total environment steps"""
+    policy_lr: float = 3e-4
+    """Adam learning rate of the actor"""
+    q_lr: float = 1e-3
+    """Adam learning rate of the critics and of the entropy coefficient"""
+    num_envs: int = 1
+    """parallel environments"""
+    buffer_size: int = 1_000_000
+    """replay capacity in steps"""
+    gamma: float = 0.99
+    """discount factor"""
+    tau: float = 0.005
+    """Polyak coefficient of the target networks (target <- tau * online + (1 - tau) * target)"""
+    batch_size: int = 64
+    """sequences per gradient update"""
+    seq_len: int = 32
+    """trained steps per sequence"""
+    burn_in: int = 16
+    """steps before each sequence that only warm up the recomputed states (masked out)"""
+    learning_starts: int = 5000
+    """random-action steps before learning starts"""
+    train_every: int = 1
+    """env steps per gradient update (2 halves the update ratio and the cost)"""
+    policy_frequency: int = 1
+    """critic updates per actor update"""
+    alpha: float = 0.2
+    """entropy coefficient (the initial one with --autotune)"""
+    autotune: bool = True
+    """tune the entropy coefficient towards a target entropy of -action_dim"""
+    max_episode_steps: int | None = None
+    """override the env's episode limit"""
+    flicker_p: float = 0.0
+    """POMDP: probability that a whole observation is zeroed (flickering)"""
+    obs_noise_std: float = 0.0
+    """POMDP: std of Gaussian noise added to every observation entry"""
+    sensor_dropout_p: float = 0.0
+    """POMDP: probability that each observation entry is zeroed"""
+
+    # Recurrent cores
+    hidden_size: int = 512
+    """N, the number of recurrent units of the actor's (regularized) core"""
+    critic_hidden_size: int | None = None
+    """units of each critic's core (None: same as hidden_size)"""
+    critic_cell: Literal["residual", "tanh"] = "tanh"
+    """the critics' cell (not regularized or studied)"""
+    dt: float = 1.0
+    """Euler step of the residual core"""
+    init: Literal["default", "meanfield", "esn"] = "default"
+    """actor core init: PyTorch default, mean-field N(0, 1/N), or a frozen echo state network"""
+    cell: Literal["residual", "tanh"] = "residual"
+    """the actor core's cell: 'residual' (the paper's) or a plain tanh RNN"""
+    self_weight: float | None = -1.0
+    """W's diagonal w_ii starts at this value (None: keep the init's); see ppo_crit.py"""
+    memory: bool = True
+    """--no-memory zeroes every core's state before each step (recurrence cut off)"""
+    prev_action: bool = True
+    """the cores also read the previous action (zero at an episode's start)"""
+
+    # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
+    reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)
+    """criticality regularizer (reg_every counts actor updates)"""
+    log_every: int = 1000
+    """env steps between loss logs"""
+    diag_every: int = 10_000
+    """env steps between full crit/ diagnostics (spectra, Lyapunov exponent)"""
+
+
+def validate(args: Args) -> None:
+    positive = ("total_timesteps", "policy_lr", "q_lr", "alpha", "num_envs", "buffer_size", "batch_size", "seq_len",
+                "train_every", "policy_frequency", "hidden_size", "dt", "log_every", "diag_every", "threads")
+    for name in positive:
+        if getattr(args, name) <= 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    for name in ("burn_in", "learning_starts"):
+        if getattr(args, name) < 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if not 0.0 < args.tau <= 1.0:
+        raise ValueError(f"--tau must be in (0, 1], got {args.tau}")
+    if args.buffer_size < args.num_envs * (args.burn_in + args.seq_len):
+        raise ValueError(f"--buffer-size {args.buffer_size} cannot hold one window per env")
+    if args.critic_hidden_size is not None and args.critic_hidden_size <= 0:
+        raise ValueError(f"--critic-hidden-size must be > 0, got {args.critic_hidden_size}")
+    for name in ("flicker_p", "sensor_dropout_p"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
+    crit_core.validate_config(args.reg)
+
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+
+
+class Actor(nn.Module):
+    """Tanh-squashed Gaussian recurrent policy; its core is the regularized one."""
+
+    def __init__(self, in_dim, action_space, args: Args):
+        super().__init__()
+        self.core = crit_core.ResidualRNN(in_dim, args.hidden_size, dt=args.dt, init=args.init,
+                                          cell=args.cell, self_weight=args.self_weight)
+        self.mean = nn.Linear(args.hidden_size, action_space.shape[0])
+        self.log_std = nn.Linear(args.hidden_size, action_space.shape[0])
+        self.register_buffer("scale", torch.tensor((action_space.high - action_space.low) / 2, dtype=torch.float32))
+        self.register_buffer("center", torch.tensor((action_space.high + action_space.low) / 2, dtype=torch.float32))
+
+    def forward(self, states):
+        """(sampled action, its log-probability, the deterministic action)."""
+        mean = self.mean(states)
+        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(self.log_std(states)) + 1)
+        u = mean + log_std.exp() * torch.randn_like(mean)
+        y = torch.tanh(u)
+        # log N(u; mean, std) minus the log-Jacobian of the squashing a = center + scale * tanh(u)
+        log_prob = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
+                    - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)).sum(-1)
+        return y * self.scale + self.center, log_prob, torch.tanh(mean) * self.scale + self.center
+
+
+class Critic(nn.Module):
+    """Q(history, action): a recurrent core summarises the history, an MLP reads it with the action."""
+
+    def __init__(self, in_dim, action_dim, args: Args):
+        super().__init__()
+        n = args.critic_hidden_size or args.hidden_size
+        self.core = crit_core.ResidualRNN(in_dim, n, dt=args.dt, cell=args.critic_cell,
+                                          self_weight=args.self_weight)
+        self.q = nn.Sequential(nn.Linear(n + action_dim, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(),
+                               nn.Linear(256, 1))
+
+    def forward(self, states, action):
+        return self.q(torch.cat([states, action], -1)).squeeze(-1)
+
+
+def core_input(obs, prev_action, args):
+    return torch.cat([obs, prev_action], -1) if args.prev_action else obs
+
+
+def log_diagnostics(writer, actor, args, step, x, starts):
+    """Every SPEC §4 diagnostic of the actor's core under crit/, along a replayed window."""
+    with torch.no_grad():
+        states, preact = unroll(actor.core, x, starts, args.memory, return_preact=True)
+    diag = crit_core.diagnostics(actor.core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
+                                 hidden=states)
+    for k, v in diag.items():
+        writer.add_scalar(f"crit/{k}", v, step)
+    return diag
+
+
+def log_scatter(writer, actor, args, step, tag):
+    x, y = crit_core.motif_scatter(actor.core.W, args.reg.motif_amp, args.reg.motif_bias)
+    writer.add_figure(f"crit/motif_scatter_{tag}", motif_scatter_figure(x.cpu(), y.cpu(), tag), step)
+
+
+def save(run_dir, nets, args, global_step):
+    path = f"{run_dir}/model.pt"
+    torch.save({k: v.state_dict() for k, v in nets.items()} |
+               {"args": dataclasses.asdict(args), "global_step": global_step}, path + ".tmp")
+    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
+    return path
+
+
+def train(args: Args):
+    variant = crit_core.variant_name(args.reg)
+    exp_name = args.exp_name or f"sac_{variant}" + ("" if args.init == "default" else f"_{args.init}")
+    run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+    run_dir = f"runs/{run_name}"
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    torch.set_num_threads(args.threads)
+    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+
+    envs = make_vector_env(args.env_id, args.num_envs, args.seed, normalize=False, run_dir=run_dir,
+                           capture_video=args.capture_video, max_episode_steps=args.max_episode_steps,
+                           sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std,
+                                             dropout_p=args.sensor_dropout_p))
+    if not isinstance(envs.single_action_space, gym.spaces.Box):
+        raise ValueError(f"{args.env_id}: SAC needs continuous (Box) actions, got {envs.single_action_space}")
+    obs_shape = envs.single_observation_space.shape
+    if len(obs_shape) != 1:
+        raise ValueError(f"{args.env_id}: SAC here takes vector observations, got shape {obs_shape}")
+    act_space = envs.unwrapped.single_action_space  # the env's bounds (ClipAction's space is unbounded)
+    act_dim = act_space.shape[0]
+    in_dim = obs_shape[0] + (act_dim if args.prev_action else 0)
+
+    actor = Actor(in_dim, act_space, args).to(device)
+    qf1, qf2 = Critic(in_dim, act_dim, args).to(device), Critic(in_dim, act_dim, args).to(device)
+    qf1_target, qf2_target = (copy.deepcopy(m).requires_grad_(False) for m in (qf1, qf2))
+    q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr)
+    actor_optimizer = torch.optim.Adam([p for p in actor.parameters() if p.requires_grad], lr=args.policy_lr)
+    target_entropy = -float(act_dim)
+    log_alpha = torch.tensor(math.log(args.alpha), device=device, requires_grad=args.autotune)
+    alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
+    rb = SequenceReplayBuffer(args.buffer_size, args.num_envs, obs_shape, act_dim, seed=args.seed)
+    window = args.burn_in + args.seq_len
+
+    os.makedirs(run_dir, exist_ok=True)
+    writer = SummaryWriter(run_dir)
+    config = dataclasses.asdict(args) | {"algo": "sac", "variant": variant, "run_name": run_name}
+    writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
+                    "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    with open(f"{run_dir}/config.json", "w") as f:
+        json.dump(config, f, indent=2)
+    print(f"run {run_name}: {variant}, N={args.hidden_size}, {args.total_timesteps} steps, "
+          f"device {device}; tensorboard --logdir runs", flush=True)
+
+    E = args.num_envs
+    warmup_rng = np.random.default_rng(args.seed)
+    obs, _ = envs.reset(seed=args.seed)
+    h = torch.zeros(E, args.hidden_size, device=device)
+    prev_action = np.zeros((E, act_dim), dtype=np.float32)
+    start = np.ones(E, dtype=bool)  # the next step begins an episode
+    recent_returns = deque(maxlen=20)
+    global_step, num_updates, start_time = 0, 0, time.time()
+    reg_stats, diag = None, {}
+    next_log, next_diag = args.log_every, 0
+    log_scatter(writer, actor, args, 0, "before")
+
+    try:
+        while global_step < args.total_timesteps:
+            # Act: the actor's state runs along the episode even during the random warm-up.
+            with torch.no_grad():
+                x = core_input(torch.as_tensor(obs, dtype=torch.float32, device=device),
+                               torch.as_tensor(prev_action, device=device), args)
+                reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
+                s, h = actor.core(x[None], h, reset[None])
+                if not torch.isfinite(h).all():
+                    what = "the observation" if not np.isfinite(obs).all() else "the actor's recurrent state"
+                    raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+                action = actor(s[0])[0].cpu().numpy()
+            if global_step < args.learning_starts:
+                action = warmup_rng.uniform(act_space.low, act_space.high, (E, act_dim)).astype(np.float32)
+            next_obs, reward, term, trunc, infos = envs.step(action)
+            global_step += E
+            ended = term | trunc
+            real_next_obs = next_obs.copy()  # SAME_STEP autoreset: a done's next_obs is the reset one
+            for i in np.flatnonzero(ended):
+                real_next_obs[i] = infos["final_obs"][i]
+            rb.add(obs, prev_action, action, reward, real_next_obs, term, start)
+            if "_episode" in infos:
+                for i in np.flatnonzero(infos["_episode"]):
+                    recent_returns.append(float(infos["episode"]["r"][i]))
+                    writer.add_scalar("charts/episodic_return", infos["episode"]["r"][i], global_step)
+                    writer.add_scalar("charts/episodic_length", infos["episode"]["l"][i], global_step)
+            obs, start = next_obs, ended
+            prev_action = np.where(ended[:, None], 0.0, action).astype(np.float32)
+
+            if global_step < args.learning_starts or (global_step // E) % args.train_every or not rb.sampleable(window):
+                continue
+            # Learn from a batch of windows [window, batch, ...].
+            b = rb.sample(args.batch_size, window, device)
+            starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
+            x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
+            alpha = log_alpha.exp().item()
+            actor_update = (num_updates + 1) % args.policy_frequency == 0
+            # One actor unroll serves both the policy loss (with gradient) and, detached, the
+            # next actions of the TD target (SAC has no target actor).
+            s_a = unroll(actor.core, x, starts, args.memory) if actor_update else None
+            with torch.no_grad():
+                s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, starts, args.memory)
+                next_action, next_log_prob, _ = actor(step_from(actor.core, s_a_now, x_next, args.memory))
+                q_next = torch.min(*(qf(step_from(qf.core, unroll(qf.core, x, starts, args.memory), x_next, args.memory),
+                                        next_action) for qf in (qf1_target, qf2_target)))
+                target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * (q_next - alpha * next_log_prob)
+            s_q1, s_q2 = unroll(qf1.core, x, starts, args.memory), unroll(qf2.core, x, starts, args.memory)
+            q1, q2 = qf1(s_q1, b["action"]), qf2(s_q2, b["action"])
+            qf1_loss = ((q1 - target) ** 2 * mask).sum() / mask.sum()
+            qf2_loss = ((q2 - target) ** 2 * mask).sum() / mask.sum()
+            qf_loss = qf1_loss + qf2_loss
+            if not torch.isfinite(qf_loss):
+                raise FloatingPointError(f"critic loss is {qf_loss.item()} at step {global_step}")
+            q_optimizer.zero_grad()
+            qf_loss.backward()
+            q_optimizer.step()
+            num_updates += 1
+
+            if actor_update:
+                pi, log_prob, _ = actor(s_a)
+                # the critics' states from this update (detached): the actor's gradient flows
+                # through the action only, as in feed-forward SAC
+                min_q = torch.min(qf1(s_q1.detach(), pi), qf2(s_q2.detach(), pi))
+                actor_loss = ((alpha * log_prob - min_q) * mask).sum() / mask.sum()
+                if not torch.isfinite(actor_loss):
+                    raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
+                actor_optimizer.zero_grad()
+                actor_loss.backward()
+                actor_updates = num_updates // args.policy_frequency
+                # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit,
+                # every reg_every-th actor update with weight x reg_every (lazy regularization)
+                if args.reg.crit and actor.core.W.requires_grad and actor_updates % args.reg.reg_every == 0:
+                    reg_loss, reg_stats = crit_core.regularizer(actor.core.W, args.reg, scale=args.reg.reg_every)
+                    if not torch.isfinite(reg_loss):
+                        raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
+                    reg_loss.backward()
+                actor_optimizer.step()
+                if args.autotune:
+                    alpha_loss = (-log_alpha.exp() * ((log_prob.detach() + target_entropy) * mask)).sum() / mask.sum()
+                    alpha_optimizer.zero_grad()
+                    alpha_loss.backward()
+                    alpha_optimizer.step()
+            with torch.no_grad():
+                for net, tgt in ((qf1, qf1_target), (qf2, qf2_target)):
+                    for p, tp in zip(net.parameters(), tgt.parameters()):
+                        tp.lerp_(p, args.tau)
+
+            if global_step >= next_diag:
+                next_diag = (global_step // args.diag_every + 1) * args.diag_every
+                diag = log_diagnostics(writer, actor, args, global_step, x, starts)
+            if global_step >= next_log and num_updates >= args.policy_frequency:
+                next_log = (global_step // args.log_every + 1) * args.log_every
+                writer.add_scalar("losses/qf1_values", (q1 * mask).sum().item() / mask.sum().item(), global_step)
+                writer.add_scalar("losses/qf1_loss", qf1_loss.item(), global_step)
+                writer.add_scalar("losses/qf2_loss", qf2_loss.item(), global_step)
+                writer.add_scalar("losses/qf_loss", qf_loss.item() / 2.0, global_step)
+                writer.add_scalar("losses/actor_loss", actor_loss.item(), global_step)
+                writer.add_scalar("losses/alpha", alpha, global_step)
+                if args.autotune:
+                    writer.add_scalar("losses/alpha_loss", alpha_loss.item(), global_step)
+                if reg_stats is not None:
+                    writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
+                    writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
+                    writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
+                    for k, m in enumerate(crit_core.MOTIF_IDS):
+                        writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+                sps = int(global_step / (time.time() - start_time))
+                writer.add_scalar("charts/SPS", sps, global_step)
+                ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
+                props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
+                print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
+                      f"p4..p10 {props} | rho(I+dtW) {diag.get('rho_I_plus_dtW', float('nan')):.3f}", flush=True)
+        if num_updates:
+            log_diagnostics(writer, actor, args, global_step, x, starts)
+        with open(f"{run_dir}/done.json", "w") as f:  # marks a run that finished (sweeps skip it)
+            json.dump({"global_step": global_step, "wall_time_s": time.time() - start_time,
+                       "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
+    finally:  # whatever happened, what was trained so far stays on disk
+        if args.save_model:
+            nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
+            print(f"saved {save(run_dir, nets, args, global_step)}", flush=True)
+        log_scatter(writer, actor, args, global_step, "after")
+        writer.close()
+        envs.close()
+    return run_dir
+
+
+def main():
+    args = tyro.cli(Args)
+    try:
+        validate(args)
+        train(args)
+    except (ValueError, FloatingPointError) as e:
+        sys.exit(f"sac_crit.py: error: {e}")
+    except KeyboardInterrupt:
+        sys.exit("sac_crit.py: interrupted; the model trained so far is saved in the run directory")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,123 @@
+"""Sequence replay for recurrent off-policy learning (DDPG, TD3, SAC).
+
+Each vector env writes its own stream of steps into a ring of ``capacity // num_envs`` slots,
+so a stream holds whole episodes back to back, in time order. A training sample is a window of
+``burn_in + seq_len`` consecutive steps of one stream.
+
+Hidden states are *recomputed* from zero at the window's first step, never taken from storage:
+a stored state was produced by older weights (and the target networks never had one), so
+replaying from it would train on states the current networks cannot produce. The first
+``burn_in`` steps only warm the state up and are masked out of the losses (R2D2's burn-in).
+
+Episode boundaries: ``starts[t]`` marks the first step of an episode and the cores zero their
+state there, so nothing flows from one episode into the next; a step whose state was built from
+its episode's true start is exact and is trained on even inside the burn-in. Every step stores
+its own ``next_obs`` (the true final observation on a done, never the reset observation), so a
+TD target is one extra core step from the step's own state.
+
+Eviction: when the ring wraps, the oldest steps are overwritten; what is left of the oldest,
+partly overwritten episode is dropped from sampling too, so the oldest sampleable step of a
+stream is always an episode's first step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+
+class SequenceReplayBuffer:
+    def __init__(self, capacity: int, num_envs: int, obs_shape: tuple, action_dim: int, seed: int = 0):
+        if capacity < num_envs:
+            raise ValueError(f"replay capacity {capacity} is smaller than the {num_envs} envs")
+        self.slots, self.num_envs = capacity // num_envs, num_envs
+        S, E = self.slots, num_envs
+        self.obs = np.zeros((S, E, *obs_shape), dtype=np.float32)
+        self.next_obs = np.zeros((S, E, *obs_shape), dtype=np.float32)
+        self.prev_action = np.zeros((S, E, action_dim), dtype=np.float32)  # 0 at an episode's start
+        self.action = np.zeros((S, E, action_dim), dtype=np.float32)
+        self.reward = np.zeros((S, E), dtype=np.float32)
+        self.terminated = np.zeros((S, E), dtype=np.float32)  # true end: no bootstrap
+        self.start = np.zeros((S, E), dtype=bool)
+        self.pos = 0          # next slot to write (same for every stream)
+        self.size = 0         # filled slots per stream
+        self.skip = np.zeros(E, dtype=np.int64)  # oldest slots dropped: rest of an evicted episode
+        self.rng = np.random.default_rng(seed)
+
+    def add(self, obs, prev_action, action, reward, next_obs, terminated, start):
+        """One vector step: arrays with a leading num_envs axis."""
+        p = self.pos
+        if self.size == self.slots:  # overwriting the oldest slot of every stream
+            for e in range(self.num_envs):
+                if self.skip[e] > 0:
+                    self.skip[e] -= 1
+                elif not self.start[(p + 1) % self.slots, e]:
+                    # the evicted slot began an episode that goes on: drop the rest of it
+                    self.skip[e] = self._steps_to_next_start(p, e)
+        self.obs[p], self.next_obs[p] = obs, next_obs
+        self.prev_action[p], self.action[p] = prev_action, action
+        self.reward[p], self.terminated[p], self.start[p] = reward, terminated, start
+        self.pos = (p + 1) % self.slots
+        self.size = min(self.size + 1, self.slots)
+
+    def _steps_to_next_start(self, p, e):
+        """Slots after p (exclusive, in time order) before the next episode start in stream e."""
+        n = 0
+        for k in range(1, self.slots):
+            q = (p + k) % self.slots
+            if q == p or self.start[q, e]:
+                break
+            n += 1
+        return n
+
+    def sampleable(self, length: int) -> bool:
+        return self.size - self.skip.max() >= length
+
+    def sample(self, batch_size: int, length: int, device="cpu") -> dict[str, torch.Tensor]:
+        """``batch_size`` windows of ``length`` steps as tensors [length, batch, ...]."""
+        env = self.rng.integers(self.num_envs, size=batch_size)
+        oldest = (self.pos - self.size) % self.slots  # slot of each stream's oldest step
+        first = self.skip[env]                          # window starts, in steps after the oldest
+        span = self.size - first - length + 1
+        if (span <= 0).any():
+            raise ValueError(f"replay holds fewer than {length} sampleable steps")
+        offset = first + (self.rng.random(batch_size) * span).astype(np.int64)
+        t = (oldest + offset[None, :] + np.arange(length)[:, None]) % self.slots  # [length, batch]
+        e = env[None, :]
+        out = {k: getattr(self, k)[t, e] for k in
+               ("obs", "next_obs", "prev_action", "action", "reward", "terminated", "start")}
+        return {k: torch.as_tensor(v, dtype=torch.float32, device=device) for k, v in out.items()}
+
+
+def core_starts(start: torch.Tensor) -> torch.Tensor:
+    """Where the cores zero their state in a window [T, B]: at episode starts, and at the
+    window's first step (states are recomputed from zero there)."""
+    starts = start.clone()
+    starts[0] = 1.0
+    return starts
+
+
+def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
+    """1 where a step's recomputed state is trustworthy: after the burn-in, or built from an
+    episode's true start inside the window. ``start``: the window's true episode starts [T, B]."""
+    T = start.shape[0]
+    after_burn_in = (torch.arange(T, device=start.device) >= burn_in).float()[:, None]
+    return torch.maximum(after_burn_in, (start.cumsum(0) > 0).float())
+
+
+def unroll(core, x: torch.Tensor, starts: torch.Tensor, memory: bool = True, return_preact: bool = False):
+    """States [T, B, N] of a recurrent core over a window, from a zero state, zeroed at
+    ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence)."""
+    h0 = x.new_zeros(x.shape[1], core.hidden_size)
+    out = core(x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact)
+    return (out[0], out[2]) if return_preact else out[0]
+
+
+def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:
+    """The state after one more step from *every* state of a window at once: position t reads
+    ``x_next[t]`` (the step's next observation, the final one on a done) from ``states[t]``.
+    This gives every TD target's next state in one batched step."""
+    T, B, N = states.shape
+    h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
+    s, _ = core(x_next.reshape(1, T * B, -1), h)
+    return s.reshape(T, B, N)
