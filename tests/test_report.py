@@ -1,0 +1,129 @@
+"""cleancrit.report on synthetic event files with known values: exact table numbers."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from torch.utils.tensorboard import SummaryWriter
+
+from cleancrit import report
+from cleancrit.plots import plt
+
+T0 = 1000.0  # wall time of each run's first event; returns are logged at T0 + step / 10
+
+
+def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=True, config=None,
+              scatter=True):
+    """A run directory as the algorithms write it: events, config.json, done.json."""
+    env, exp, seed, _ = name.split("__")
+    d = os.path.join(runs, name)
+    w = SummaryWriter(d)
+    for m in (4, 5, 9, 10):
+        w.add_scalar(f"crit/p{m}", p_first, 0, walltime=T0)
+        w.add_scalar(f"crit/p{m}", p_last, total, walltime=T0 + total / 10)
+    for tag in report.CRITICALITY_TAGS:
+        w.add_scalar(tag, 1.2, 0, walltime=T0)
+        w.add_scalar(tag, 1.0, total, walltime=T0 + total / 10)
+    for step, r in returns:
+        w.add_scalar("charts/episodic_return", r, step, walltime=T0 + step / 10)
+    if scatter:
+        fig, ax = plt.subplots()
+        ax.plot([0, 1])
+        w.add_figure("crit/motif_scatter_before", fig, 0)
+        plt.close(fig)
+    w.close()
+    cfg = {"algo": "ppo", "env_id": env, "exp_name": exp, "seed": int(seed), "total_timesteps": total,
+           "variant": exp.split("_", 1)[1], "init": "default", "hidden_size": 16} | (config or {})
+    with open(os.path.join(d, "config.json"), "w") as f:
+        json.dump(cfg, f)
+    if done:
+        with open(os.path.join(d, "done.json"), "w") as f:
+            json.dump({"global_step": total, "wall_time_s": total / 10, "recent_return": 0.0}, f)
+
+
+@pytest.fixture
+def known_runs(tmp_path):
+    runs = str(tmp_path / "runs")
+    steps = (100, 300, 500, 700, 1000)
+    write_run(runs, "Env-v0__ppo_vanilla__1__1", zip(steps, (10, 20, 30, 40, 50)), scatter=True)
+    write_run(runs, "Env-v0__ppo_vanilla__2__1", zip(steps, (10, 10, 50, 50, 70)))
+    write_run(runs, "Env-v0__ppo_motif+criticality__1__1", zip(steps, (20, 40, 60, 60, 60)), 0.0125, 0.100)
+    write_run(runs, "Env-v0__ppo_motif+criticality__2__1", zip(steps, (30, 50, 70, 80, 80)), 0.0127, 0.098)
+    return runs
+
+
+def test_return_at_is_the_mean_of_the_last_window_episodes():
+    s = report.Series(np.array([10, 20, 20, 40]), np.array([1.0, 2.0, 3.0, 4.0]), np.zeros(4))
+    got = report.return_at(s, [5, 10, 20, 39, 40, 100], window=2)
+    np.testing.assert_allclose(got, [np.nan, 1.0, 2.5, 2.5, 3.5, 3.5])
+
+
+def test_iqm_and_bootstrap():
+    assert report.iqm(np.arange(1.0, 9.0)) == 4.5  # mean of 3, 4, 5, 6
+    out = report.stratified_bootstrap([np.full(4, 0.5), np.full(3, 0.7)], reps=100, seed=0)
+    assert out["mean"] == {"estimate": pytest.approx(0.6), "low": pytest.approx(0.6), "high": pytest.approx(0.6)}
+    assert out["median"]["estimate"] == pytest.approx(0.6)  # median of the two envs' means
+
+
+def test_tables_from_known_values(known_runs, tmp_path):
+    out = tmp_path / "report"
+    assert report.main(report.Args(runs_dir=known_runs, out=str(out), window=2, bootstrap_reps=200)) == 0
+    numbers = json.loads((out / "report.json").read_text())
+    vanilla, crit = numbers["groups"]
+    assert (vanilla["variant"], crit["variant"]) == ("vanilla", "motif+criticality")
+    # final = mean of the last 2 returns at step 1000; 50% = at step 500
+    assert vanilla["final_return"] == {"mean": 52.5, "std": pytest.approx(np.std([45, 60], ddof=1)), "n": 2}
+    assert vanilla["return_at_halfway"]["mean"] == 27.5  # (20+30)/2, (10+50)/2
+    assert crit["final_return"]["mean"] == 70.0  # 60, 80
+    assert crit["return_at_halfway"]["mean"] == 55.0  # 50, 60
+    assert crit["halfway_change_pct"] == 100.0  # (55 - 27.5) / 27.5
+    assert crit["final_change_pct"] == pytest.approx(100 * 17.5 / 52.5)
+    (c,) = numbers["comparisons"]
+    assert c["threshold"] == 52.5  # the lower converged score: vanilla's
+    # rolling-2 returns reach 52.5 at step 700 (seed 1: (60+60)/2) and 500 (seed 2: (50+70)/2)
+    assert c["steps"] == {"mean": 600.0, "std": pytest.approx(141.42135623730951), "n": 2}
+    assert c["seconds"]["mean"] == pytest.approx(60.0)  # 70 s and 50 s after the first event
+    # vanilla: seed 1 never reaches 52.5 (45 at the end), seed 2 at step 1000 ((50+70)/2)
+    assert c["vanilla_steps"] == {"mean": 1000.0, "std": None, "n": 1}
+    assert c["vanilla_seconds"]["mean"] == pytest.approx(100.0)
+    p4 = crit["motifs"]["crit/p4"]
+    assert p4["first"]["mean"] == pytest.approx(0.0126) and p4["last"]["mean"] == pytest.approx(0.099)
+
+    md = (out / "report.md").read_text()
+    assert "| ppo | Env-v0 | motif+criticality | 2 (2) | 1000 ± 0 (n=2) | 70.0 ± 14.1 (n=2) | +33.3% | 55.0 ± 7.1 (n=2) | +100.0% |" in md
+    assert "| ppo | Env-v0 | motif+criticality | 52.5 | 600 ± 141 (n=2) | 1000 (n=1/2) | 60.0 ± 14.1 (n=2) | 100.0 (n=1/2) |" in md
+    assert "0.0126 ± 0.0001 (n=2) -> 0.0990 ± 0.0014 (n=2)" in md
+    assert "Nothing: every group has complete runs" in md
+    for png in ("learning_curves_ppo.png", "criticality_ppo_Env-v0.png", "aggregate_ppo.png",
+                "scatter_ppo_Env-v0_vanilla_seed1_before.png"):
+        assert (out / png).stat().st_size > 1000, png
+    assert "ablation_ppo.png" not in md  # neither motif nor criticality alone: no Fig. 7
+
+
+def test_uneven_runs_are_stated(known_runs, tmp_path):
+    steps = (100, 300, 500)
+    write_run(known_runs, "Env-v0__ppo_motif__1__1", zip(steps, (1, 2, 3)), total=1000, done=False)  # stopped
+    write_run(known_runs, "Env-v0__ppo_motif__1__2", zip(steps, (1, 2, 3)), total=1000, done=False)  # duplicate
+    write_run(known_runs, "Other-v0__ppo_vanilla__1__1", [], config={"hidden_size": 32})  # no episodes
+    write_run(known_runs, "Other-v0__ppo_vanilla__2__1", [(10, 1.0)])
+    out = tmp_path / "report"
+    assert report.main(report.Args(runs_dir=known_runs, out=str(out), window=2, bootstrap_reps=50)) == 0
+    md = (out / "report.md").read_text()
+    assert "ppo Env-v0 motif: a single seed (1)" in md
+    assert "ppo Env-v0 motif: 1 run(s) without done.json" in md
+    assert "2 run directories; used Env-v0__ppo_motif__1__2 (latest), ignored Env-v0__ppo_motif__1__1" in md
+    assert "ppo Other-v0 vanilla: the seeds' configs differ (hidden_size: 16, 32)" in md
+    assert "ppo Other-v0 vanilla: seed(s) 1 logged no charts/episodic_return" in md
+    assert "ablation_ppo.png" in md  # motif exists for Env-v0
+    # the stopped motif run ends at step 500: its return at 50% is defined, the final is at 500
+    row = next(r for r in json.loads((out / "report.json").read_text())["groups"] if r["variant"] == "motif")
+    assert row["return_at_halfway"]["mean"] == 2.5 and row["final_return"]["mean"] == 2.5
+
+
+def test_bad_input_is_one_line(tmp_path, capsys):
+    assert report.main(report.Args(runs_dir=str(tmp_path / "nope"))) == 2
+    assert capsys.readouterr().err.strip().count("\n") == 0
+    (tmp_path / "empty").mkdir()
+    assert report.main(report.Args(runs_dir=str(tmp_path / "empty"))) == 2
+    assert "no run directories" in capsys.readouterr().err
