@@ -1,0 +1,488 @@
+"""Recurrent vanilla policy gradient (VPG) with the criticality regularizer, CleanRL style.
+
+    python algos/vpg_crit.py --crit                  # motif + criticality regularizer
+    python algos/vpg_crit.py                         # vanilla: same net, same crit/ diagnostics
+    python algos/vpg_crit.py --preset paper --crit   # the paper's settings (gamma 0.98)
+
+REINFORCE with a learned value baseline and GAE advantages, as Spinning Up's VPG: one policy
+gradient step per rollout on the whole batch, then several value-regression epochs. Actor and
+critic each own a recurrent core (crit_core.ResidualRNN); only the actor's core is regularized.
+Training is truncated backprop through time over chunks of ``seq_len`` steps, starting from the
+hidden states stored during the rollout and zeroing the state wherever an episode starts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import random
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+import torch.nn as nn
+import tyro
+from torch.distributions import Categorical, Normal
+from torch.utils.tensorboard import SummaryWriter
+
+import crit_core
+from cleancrit.envs import make_vector_env, obs_rms_state
+from cleancrit.plots import motif_scatter_figure
+
+
+@dataclass
+class Args:
+    exp_name: str = ""
+    """experiment name; default 'vpg_<variant>' (vanilla, motif, criticality, motif+criticality,
+    with the init appended when it is not 'default')"""
+    seed: int = 1
+    """seed of the experiment"""
+    torch_deterministic: bool = True
+    """sets torch.backends.cudnn.deterministic"""
+    cuda: bool = True
+    """use CUDA when it is available"""
+    threads: int = 1
+    """torch CPU threads; 1 is fastest when several runs share a machine"""
+    capture_video: bool = False
+    """record videos of the first env to runs/<run_name>/videos"""
+    save_model: bool = True
+    """save model.pt (weights, config, observation statistics) under runs/<run_name>"""
+    preset: Literal["default", "paper"] = "default"
+    """'paper' applies the paper's settings (Section 5.1: lr 3e-5, 2048-step rollout from one
+    env, episode limit 10,000; VPG: gamma 0.98); flags given on the command line still override it"""
+
+    # Algorithm
+    env_id: str = "InvertedPendulum-v5"
+    """the id of the environment"""
+    total_timesteps: int = 300_000
+    """total environment steps"""
+    learning_rate: float = 3e-4
+    """Adam learning rate of the policy"""
+    vf_learning_rate: float = 1e-3
+    """Adam learning rate of the value function"""
+    num_envs: int = 8
+    """parallel environments"""
+    num_steps: int = 256
+    """steps per environment per rollout"""
+    seq_len: int = 16
+    """truncated-BPTT chunk length (must divide num_steps)"""
+    anneal_lr: bool = True
+    """linearly anneal the learning rate to 0"""
+    gamma: float = 0.99
+    """discount factor"""
+    gae_lambda: float = 0.97
+    """GAE lambda (Spinning Up's VPG default)"""
+    num_minibatches: int = 4
+    """minibatches per value epoch"""
+    vf_epochs: int = 10
+    """value-regression epochs over each rollout"""
+    norm_adv: bool = True
+    """normalise the rollout's advantages"""
+    ent_coef: float = 0.0
+    """entropy bonus coefficient"""
+    max_grad_norm: float = 0.5
+    """gradient clipping norm (policy and value)"""
+    max_episode_steps: int | None = None
+    """override the env's episode limit (the paper uses 10,000)"""
+    flicker_p: float = 0.0
+    """POMDP: probability that a whole observation is zeroed (flickering)"""
+    obs_noise_std: float = 0.0
+    """POMDP: std of Gaussian noise added to every observation entry"""
+    sensor_dropout_p: float = 0.0
+    """POMDP: probability that each observation entry is zeroed"""
+
+    # Recurrent core
+    hidden_size: int = 512
+    """N, the number of recurrent units of the actor's (regularized) core"""
+    critic_hidden_size: int | None = None
+    """units of the critic's core (None: same as hidden_size)"""
+    critic_cell: Literal["residual", "tanh"] = "tanh"
+    """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
+    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/)"""
+    dt: float = 1.0
+    """Euler step of the residual core"""
+    init: Literal["default", "meanfield", "esn"] = "default"
+    """core init: PyTorch default, mean-field N(0, 1/N), or a frozen echo state network"""
+    cell: Literal["residual", "tanh"] = "residual"
+    """'residual' (the paper's) or a plain tanh RNN for comparison"""
+    self_weight: float | None = -1.0
+    """W's diagonal w_ii starts at this value (None: keep the init's). Theorem 2 assumes w_ii < 0;
+    with PyTorch's init alone the residual state drifts (rho(I + W) ~ 1.59) and PPO barely learns"""
+    memory: bool = True
+    """--no-memory resets the hidden state every step (recurrence cut off, for ablations)"""
+
+    # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
+    reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(
+        default_factory=lambda: crit_core.CritConfig(reg_every=1))
+    """criticality regularizer (with one policy step per rollout, it runs on every step)"""
+    diag_every: int = 10
+    """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
+
+
+PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, gamma=0.98,
+                         max_episode_steps=10_000)}
+
+
+def parse_args() -> Args:
+    args = tyro.cli(Args)
+    if args.preset != "default":  # re-parse so that explicit flags override the preset
+        args = tyro.cli(Args, default=dataclasses.replace(Args(preset=args.preset), **PRESETS[args.preset]))
+    return args
+
+
+def validate(args: Args) -> None:
+    """One clear message for settings that cannot run, before anything is built."""
+    positive = ("total_timesteps", "learning_rate", "vf_learning_rate", "num_envs", "num_steps", "seq_len",
+                "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads")
+    for name in positive:
+        if getattr(args, name) <= 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    if args.num_steps % args.seq_len:
+        raise ValueError(f"--seq-len {args.seq_len} must divide --num-steps {args.num_steps}")
+    num_seqs = args.num_envs * args.num_steps // args.seq_len
+    if args.num_minibatches > num_seqs:
+        raise ValueError(f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
+                         f"of length {args.seq_len} in a rollout")
+    if args.critic_hidden_size is not None and args.critic_hidden_size <= 0:
+        raise ValueError(f"--critic-hidden-size must be > 0, got {args.critic_hidden_size}")
+    for name in ("flicker_p", "sensor_dropout_p"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
+    crit_core.validate_config(args.reg)
+
+
+def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
+    torch.nn.init.orthogonal_(layer.weight, std)
+    torch.nn.init.constant_(layer.bias, bias_const)
+    return layer
+
+
+class Encoder(nn.Module):
+    """Flattens vector observations; CleanRL's Nature CNN for image observations (Atari),
+    applied per time step in front of the recurrent cores."""
+
+    def __init__(self, obs_shape):
+        super().__init__()
+        self.image = len(obs_shape) >= 2
+        if not self.image:
+            self.out_dim = int(np.prod(obs_shape))
+            return
+        channels = 1 if len(obs_shape) == 2 else obs_shape[-1]
+        self.cnn = nn.Sequential(
+            layer_init(nn.Conv2d(channels, 32, 8, stride=4)), nn.ReLU(),
+            layer_init(nn.Conv2d(32, 64, 4, stride=2)), nn.ReLU(),
+            layer_init(nn.Conv2d(64, 64, 3, stride=1)), nn.ReLU(), nn.Flatten())
+        with torch.no_grad():
+            self.out_dim = self.cnn(torch.zeros(1, channels, *obs_shape[:2])).shape[1]
+
+    def forward(self, obs):  # [T, B, *obs_shape] -> [T, B, out_dim]
+        if not self.image:
+            return obs.flatten(2)
+        T, B = obs.shape[:2]
+        x = obs.reshape(T * B, *obs.shape[2:]) / 255.0
+        x = x.unsqueeze(1) if x.dim() == 3 else x.permute(0, 3, 1, 2)
+        return self.cnn(x).reshape(T, B, -1)
+
+
+class Agent(nn.Module):
+    def __init__(self, obs_shape, action_space: gym.Space, args: Args):
+        super().__init__()
+        self.encoder = Encoder(obs_shape)  # shared by actor and critic
+        core = dict(dt=args.dt, init=args.init, self_weight=args.self_weight)
+        critic_size = args.critic_hidden_size or args.hidden_size
+        self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, args.hidden_size, cell=args.cell,
+                                                **core)  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, critic_size,
+                                                 cell=args.critic_cell, **core)
+        self.discrete = isinstance(action_space, gym.spaces.Discrete)
+        n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
+        self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
+        if not self.discrete:
+            self.actor_logstd = nn.Parameter(torch.zeros(1, n_out))
+        self.critic_head = layer_init(nn.Linear(critic_size, 1), std=1.0)
+
+    def features(self, core, x, h, starts=None):
+        """Run one core over a sequence of encoded observations: (what the head reads, last state)."""
+        return core(x, h, starts)
+
+    def run_cores(self, obs, h_a, h_c, starts):
+        """Encoder and both cores over a sequence: (actor features, critic features, last h_a, h_c)."""
+        x = self.encoder(obs)
+        s_a, h_a = self.features(self.actor_core, x, h_a, starts)
+        s_c, h_c = self.features(self.critic_core, x, h_c, starts)
+        return s_a, s_c, h_a, h_c
+
+    def dist(self, actor_states):
+        out = self.actor_head(actor_states)
+        if self.discrete:
+            return Categorical(logits=out)
+        return Normal(out, self.actor_logstd.expand_as(out).exp())
+
+    def log_prob(self, dist, action):
+        return dist.log_prob(action) if self.discrete else dist.log_prob(action).sum(-1)
+
+    def entropy(self, dist):
+        return dist.entropy() if self.discrete else dist.entropy().sum(-1)
+
+    def value(self, critic_states):
+        return self.critic_head(critic_states).squeeze(-1)
+
+
+def regularizer_backward(agent, args, global_step):
+    """Backpropagate the regularizer into the actor core's W; return its statistics."""
+    reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg, scale=args.reg.reg_every)
+    if not torch.isfinite(reg_loss):
+        raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
+    reg_loss.backward()
+    return reg_stats
+
+
+def log_diagnostics(writer, agent, args, step, rollout=None):
+    """Every SPEC §4 diagnostic of the actor's core under crit/ (vanilla runs too)."""
+    core = agent.actor_core
+    preact = hidden = None
+    if rollout is not None:  # recompute the pre-activations seen along the rollout
+        obs, h_prev, starts = rollout
+        h_prev = h_prev * (1.0 - starts).unsqueeze(-1)
+        with torch.no_grad():
+            preact = agent.encoder(obs) @ core.weight_ih.T + core.bias + h_prev @ core.W.T
+        hidden = h_prev
+    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
+                                 hidden=hidden)
+    for k, v in diag.items():
+        writer.add_scalar(f"crit/{k}", v, step)
+    return diag
+
+
+def log_scatter(writer, agent, args, step, tag):
+    x, y = crit_core.motif_scatter(agent.actor_core.W, args.reg.motif_amp, args.reg.motif_bias)
+    writer.add_figure(f"crit/motif_scatter_{tag}", motif_scatter_figure(x.cpu(), y.cpu(), tag), step)
+
+
+def save(run_dir, agent, args, envs, global_step):
+    path = f"{run_dir}/model.pt"
+    torch.save({"model": agent.state_dict(), "args": dataclasses.asdict(args),
+                "obs_rms": obs_rms_state(envs), "global_step": global_step}, path + ".tmp")
+    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
+    return path
+
+
+def train(args: Args):
+    variant = crit_core.variant_name(args.reg)
+    exp_name = args.exp_name or f"vpg_{variant}" + ("" if args.init == "default" else f"_{args.init}")
+    run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+    run_dir = f"runs/{run_name}"
+    batch_size = args.num_envs * args.num_steps
+    num_updates = max(1, args.total_timesteps // batch_size)
+
+    random.seed(args.seed)
+    np.random.seed(args.seed)
+    torch.manual_seed(args.seed)
+    torch.backends.cudnn.deterministic = args.torch_deterministic
+    torch.set_num_threads(args.threads)
+    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+
+    envs = make_vector_env(args.env_id, args.num_envs, args.seed, gamma=args.gamma,
+                           run_dir=run_dir, capture_video=args.capture_video,
+                           max_episode_steps=args.max_episode_steps,
+                           sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std,
+                                             dropout_p=args.sensor_dropout_p))
+    obs_shape = envs.single_observation_space.shape
+    agent = Agent(obs_shape, envs.single_action_space, args).to(device)
+    critic_modules = (agent.critic_core, agent.critic_head)
+    vf_params = [p for m in critic_modules for p in m.parameters() if p.requires_grad]
+    pi_params = [p for p in agent.parameters() if p.requires_grad and all(p is not q for q in vf_params)]
+    pi_optimizer = torch.optim.Adam(pi_params, lr=args.learning_rate, eps=1e-5)
+    vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5)
+
+    os.makedirs(run_dir, exist_ok=True)
+    writer = SummaryWriter(run_dir)
+    config = dataclasses.asdict(args) | {"algo": "vpg", "variant": variant, "run_name": run_name}
+    writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
+                    "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    with open(f"{run_dir}/config.json", "w") as f:
+        json.dump(config, f, indent=2)
+    print(f"run {run_name}: {variant}, N={args.hidden_size}, {num_updates} updates of {batch_size} "
+          f"steps, device {device}; tensorboard --logdir runs", flush=True)
+
+    # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
+    # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
+    E, T, N = args.num_envs, args.num_steps, args.hidden_size
+    obs_buf = torch.zeros((T, E) + obs_shape, device=device)
+    act_shape = () if agent.discrete else envs.single_action_space.shape
+    actions = torch.zeros((T, E) + act_shape, device=device)
+    logprobs, rewards, values, starts, ends = (torch.zeros((T, E), device=device) for _ in range(5))
+    Nc = agent.critic_core.hidden_size
+    h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, Nc), device=device)
+
+    global_step, start_time = 0, time.time()
+    recent_returns = deque(maxlen=20)
+    next_obs = torch.tensor(envs.reset(seed=args.seed)[0], device=device, dtype=torch.float32)
+    next_start = torch.ones(E, device=device)
+    h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
+    reg_stats = None
+    log_scatter(writer, agent, args, 0, "before")
+    log_diagnostics(writer, agent, args, 0)
+
+    try:
+        for update in range(1, num_updates + 1):
+            if args.anneal_lr:
+                frac = 1.0 - (update - 1.0) / num_updates
+                pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
+                vf_optimizer.param_groups[0]["lr"] = frac * args.vf_learning_rate
+
+            for step in range(T):
+                global_step += E
+                obs_buf[step], starts[step] = next_obs, next_start
+                h_actor_buf[step], h_critic_buf[step] = h_a, h_c
+                with torch.no_grad():
+                    s_a, s_c, h_a, h_c = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
+                    if not (torch.isfinite(h_a).all() and torch.isfinite(h_c).all()):
+                        what = "the observation" if not torch.isfinite(next_obs).all() else "a recurrent state"
+                        raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+                    dist = agent.dist(s_a[0])
+                    action = dist.sample()
+                    logprobs[step] = agent.log_prob(dist, action)
+                    values[step] = agent.value(s_c[0])
+                actions[step] = action
+                obs_np, reward, term, trunc, infos = envs.step(action.cpu().numpy())
+                reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
+                if trunc.any():  # bootstrap time-limit ends from the true last observation
+                    idx = np.flatnonzero(trunc & ~term)
+                    final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
+                                         device=device)
+                    with torch.no_grad():
+                        h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
+                        s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_final)
+                        reward[idx] += args.gamma * agent.value(s_final[0])
+                rewards[step] = reward
+                ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
+                next_obs = torch.tensor(obs_np, device=device, dtype=torch.float32)
+                # the next step starts an episode (state zeroed) after a done, or always
+                # when the recurrence is cut off
+                next_start = ends[step] if args.memory else torch.ones(E, device=device)
+                if "_episode" in infos:
+                    for i in np.flatnonzero(infos["_episode"]):
+                        recent_returns.append(float(infos["episode"]["r"][i]))
+                        writer.add_scalar("charts/episodic_return", infos["episode"]["r"][i], global_step)
+                        writer.add_scalar("charts/episodic_length", infos["episode"]["l"][i], global_step)
+
+            # GAE (truncations were already bootstrapped into the reward above)
+            with torch.no_grad():
+                s_c, _ = agent.features(agent.critic_core, agent.encoder(next_obs[None]), h_c, next_start[None])
+                next_value = agent.value(s_c[0])
+                advantages = torch.zeros_like(rewards)
+                lastgaelam = 0
+                for t in reversed(range(T)):
+                    nextvalues = next_value if t == T - 1 else values[t + 1]
+                    nonterminal = 1.0 - ends[t]
+                    delta = rewards[t] + args.gamma * nextvalues * nonterminal - values[t]
+                    advantages[t] = lastgaelam = delta + args.gamma * args.gae_lambda * nonterminal * lastgaelam
+                returns = advantages + values
+
+            if update == 1 or update % args.diag_every == 0 or update == num_updates:
+                diag = log_diagnostics(writer, agent, args, global_step, (obs_buf, h_actor_buf, starts))
+
+            # Chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
+            L = args.seq_len
+            def chunk(x):
+                return x.reshape(T // L, L, E, *x.shape[2:]).transpose(0, 1).reshape(L, -1, *x.shape[2:])
+            b_obs, b_starts, b_actions, b_logprobs, b_adv, b_returns, b_values = map(
+                chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values))
+            b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
+
+            # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
+            x = agent.encoder(b_obs)
+            s_a, _ = agent.features(agent.actor_core, x, b_ha0, b_starts)
+            dist = agent.dist(s_a)
+            newlogprob = agent.log_prob(dist, b_actions)
+            # weights unchanged since the rollout: replaying chunks from stored states must
+            # give the rollout's log-probs
+            replay_error = (newlogprob - b_logprobs).abs().max().item()
+            adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8) if args.norm_adv else b_adv
+            entropy_loss = agent.entropy(dist).mean()
+            pg_loss = -(newlogprob * adv).mean() - args.ent_coef * entropy_loss
+            if not torch.isfinite(pg_loss):  # stop before the weights are touched
+                raise FloatingPointError(f"policy loss is {pg_loss.item()} at step {global_step}")
+            pi_optimizer.zero_grad()
+            pg_loss.backward()
+            nn.utils.clip_grad_norm_(pi_params, args.max_grad_norm)
+            # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's
+            # core, added after clipping (clipping the sum would shrink the policy gradient)
+            if args.reg.crit and agent.actor_core.W.requires_grad and update % args.reg.reg_every == 0:
+                reg_stats = regularizer_backward(agent, args, global_step)
+            pi_optimizer.step()
+            with torch.no_grad():
+                approx_kl = ((newlogprob - agent.log_prob(agent.dist(agent.features(
+                    agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]), b_actions)).mean())
+
+            # Value baseline: regression on the returns, vf_epochs x num_minibatches steps.
+            num_seqs = b_obs.shape[1]
+            mb_seqs = num_seqs // args.num_minibatches
+            x = x.detach()  # the value loss does not train the (policy's) image encoder
+            for epoch in range(args.vf_epochs):
+                perm = torch.randperm(num_seqs, device=device)
+                for begin in range(0, mb_seqs * args.num_minibatches, mb_seqs):
+                    mb = perm[begin:begin + mb_seqs]
+                    s_c, _ = agent.features(agent.critic_core, x[:, mb], b_hc0[mb], b_starts[:, mb])
+                    v_loss = 0.5 * ((agent.value(s_c) - b_returns[:, mb]) ** 2).mean()
+                    if not torch.isfinite(v_loss):
+                        raise FloatingPointError(f"value loss is {v_loss.item()} at step {global_step}")
+                    vf_optimizer.zero_grad()
+                    v_loss.backward()
+                    nn.utils.clip_grad_norm_(vf_params, args.max_grad_norm)
+                    vf_optimizer.step()
+
+            y_pred, y_true = b_values.flatten().cpu().numpy(), b_returns.flatten().cpu().numpy()
+            var_y = np.var(y_true)
+            explained_var = np.nan if var_y == 0 else 1 - np.var(y_true - y_pred) / var_y
+            writer.add_scalar("charts/learning_rate", pi_optimizer.param_groups[0]["lr"], global_step)
+            writer.add_scalar("losses/value_loss", v_loss.item(), global_step)
+            writer.add_scalar("losses/policy_loss", pg_loss.item(), global_step)
+            writer.add_scalar("losses/entropy", entropy_loss.item(), global_step)
+            writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
+            writer.add_scalar("losses/explained_variance", explained_var, global_step)
+            writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
+            if reg_stats is not None:
+                writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
+                writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
+                writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
+                for k, m in enumerate(crit_core.MOTIF_IDS):
+                    writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+            sps = int(global_step / (time.time() - start_time))
+            writer.add_scalar("charts/SPS", sps, global_step)
+            ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
+            print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
+                  f"p4..p10 {diag['p4']:.3f} {diag['p5']:.3f} {diag['p9']:.3f} {diag['p10']:.3f} | "
+                  f"rho(I+dtW) {diag['rho_I_plus_dtW']:.3f}", flush=True)
+        with open(f"{run_dir}/done.json", "w") as f:  # marks a run that finished (sweeps skip it)
+            json.dump({"global_step": global_step, "wall_time_s": time.time() - start_time,
+                       "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
+    finally:  # whatever happened, what was trained so far stays on disk
+        if args.save_model:
+            print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
+        log_scatter(writer, agent, args, global_step, "after")
+        writer.close()
+        envs.close()
+    return run_dir
+
+
+def main():
+    args = parse_args()
+    try:
+        validate(args)
+        train(args)
+    except (ValueError, FloatingPointError) as e:
+        sys.exit(f"vpg_crit.py: error: {e}")
+    except KeyboardInterrupt:
+        sys.exit("vpg_crit.py: interrupted; the model trained so far is saved in the run directory")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,94 @@
+"""The sequence replay buffer: windows, episode boundaries, burn-in masks, eviction."""
+
+import numpy as np
+import torch
+
+import crit_core
+from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
+
+
+def fill(rb, episode_lengths, num_envs=1, g=0, first_episode=0):
+    """Write episodes back to back; obs = [episode id, time in episode, global step]."""
+    for ep, length in enumerate(episode_lengths, start=first_episode):
+        for t in range(length):
+            obs = np.tile([ep, t, g], (num_envs, 1)).astype(np.float32)
+            nxt = np.tile([ep, t + 1, g + 1], (num_envs, 1)).astype(np.float32)
+            rb.add(obs, np.full((num_envs, 1), t), np.full((num_envs, 1), t + 1), np.full(num_envs, g),
+                   nxt, np.full(num_envs, t == length - 1), np.full(num_envs, t == 0))
+            g += 1
+    return g
+
+
+def test_windows_are_consecutive_and_flag_episode_starts():
+    rb = SequenceReplayBuffer(1000, 1, (3,), 1, seed=0)
+    fill(rb, [7, 3, 12, 5])
+    b = rb.sample(256, 6)
+    g, ep, t = b["obs"][..., 2], b["obs"][..., 0], b["obs"][..., 1]
+    assert (g[1:] - g[:-1] == 1).all()                      # consecutive steps of one stream
+    assert torch.equal(b["start"].bool(), t == 0)           # starts exactly where episodes begin
+    assert torch.equal(b["reward"], g)                       # every field from the same step
+    assert torch.equal(b["action"][..., 0], t + 1) and torch.equal(b["prev_action"][..., 0], t)
+    same_episode = ep[1:] == ep[:-1]
+    assert torch.equal(same_episode, b["start"][1:] == 0)    # an episode changes only at a start
+    # next_obs is the step's own successor (the final observation on a done), never the next
+    # episode's first observation
+    assert torch.equal(b["next_obs"][..., 0], ep) and torch.equal(b["next_obs"][..., 1], t + 1)
+
+
+def test_masks_cover_burn_in_and_exact_states():
+    start = torch.zeros(6, 3)
+    start[3, 1] = 1.0   # an episode begins inside window 1's burn-in
+    start[0, 2] = 1.0   # window 2 begins at an episode's first step
+    m = loss_mask(start, burn_in=4)
+    assert m[:, 0].tolist() == [0, 0, 0, 0, 1, 1]
+    assert m[:, 1].tolist() == [0, 0, 0, 1, 1, 1]
+    assert m[:, 2].tolist() == [1, 1, 1, 1, 1, 1]
+    assert core_starts(start)[0].tolist() == [1, 1, 1] and core_starts(start)[3, 1] == 1
+
+
+def test_no_state_crosses_an_episode_boundary():
+    torch.manual_seed(0)
+    core = crit_core.ResidualRNN(2, 8, self_weight=-1.0)
+    x = torch.randn(10, 1, 2)
+    start = torch.zeros(10, 1)
+    start[4] = 1.0
+    states = unroll(core, x, core_starts(start))
+    alone = unroll(core, x[4:], core_starts(torch.zeros(6, 1)))
+    assert torch.allclose(states[4:], alone, atol=1e-6)  # the second episode never sees the first
+    cut = unroll(core, x, core_starts(start), memory=False)
+    one_step = torch.cat([unroll(core, x[t:t + 1], torch.ones(1, 1)) for t in range(10)])
+    assert torch.allclose(cut, one_step, atol=1e-6)
+
+
+def test_step_from_gives_the_next_state_at_every_position():
+    torch.manual_seed(1)
+    core = crit_core.ResidualRNN(2, 8, self_weight=-1.0)
+    x = torch.randn(7, 3, 2)
+    starts = core_starts(torch.zeros(7, 3))
+    states = unroll(core, x, starts)
+    nxt = step_from(core, states[:-1], x[1:])
+    assert torch.allclose(nxt, states[1:], atol=1e-6)
+
+
+def test_eviction_drops_the_rest_of_the_oldest_episode():
+    rb = SequenceReplayBuffer(20, 1, (3,), 1, seed=0)
+    g = fill(rb, [6, 6, 6, 6])  # 24 steps into 20 slots: 4 steps of episode 0 overwritten
+    assert rb.size == 20 and rb.skip[0] == 2   # the 2 surviving steps of episode 0 are dropped
+    b = rb.sample(500, 3)
+    assert b["obs"][..., 0].min() >= 1          # never sampled
+    assert set(b["obs"][0, :, 2].long().tolist()) == set(range(6, 22))  # every other start is
+    fill(rb, [9], g=g, first_episode=4)  # 33 steps: slots hold steps 13..32; episode 2 (steps 12..17) lost its start
+    assert rb.skip[0] == 5
+    b = rb.sample(500, 2)
+    assert b["obs"][..., 0].min() >= 3
+    assert b["obs"][..., 2].min() == 18  # the oldest sampleable step is episode 3's first
+
+
+def test_several_envs_keep_separate_streams():
+    rb = SequenceReplayBuffer(100, 2, (3,), 1, seed=0)
+    for g in range(30):
+        obs = np.array([[0, g, g], [1, g, g]], dtype=np.float32)
+        rb.add(obs, np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), obs, np.zeros(2), np.array([g == 0, g == 0]))
+    b = rb.sample(64, 5)
+    assert (b["obs"][..., 0] == b["obs"][0:1, :, 0]).all()  # one env per window
+    assert (b["obs"][1:, :, 1] - b["obs"][:-1, :, 1] == 1).all()
