@@ -24,7 +24,8 @@ Every directory under the folder that holds an event file is a run. Runs are gro
 Definitions (also written into report.md):
   return at step s   mean of the last `window` values of charts/episodic_return logged at
                      steps <= s (fewer if fewer episodes have ended; undefined before the first)
-  final return       return at the run's last step (done.json's global_step, else its last event)
+  final return       return at the run's last step (done.json's global_step, else its last event);
+                     none for a run that stopped before its configured length
   return at 50%      return at step halfway * total_timesteps (the run's configured length)
   percent change     (mean_variant - mean_vanilla) / |mean_vanilla| * 100, means over seeds,
                      against the vanilla group of the same algorithm and env (the paper's
@@ -51,6 +52,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.stats
 import tyro
+from matplotlib.ticker import EngFormatter
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cleancrit.plots import plt
@@ -119,6 +121,12 @@ class Run:
     @property
     def name(self) -> str:
         return os.path.basename(self.path)
+
+    @property
+    def complete(self) -> bool:
+        """Finished (done.json), or, for runs from before done.json existed, logged up to at
+        least 95% of the configured length (the algorithms stop at a whole number of updates)."""
+        return self.finished or not self.total_timesteps or self.last_step >= 0.95 * self.total_timesteps
 
 
 @dataclass
@@ -226,7 +234,7 @@ def group_runs(runs: list[Run], notes: list[str]) -> list[Group]:
         by_seed[(run.algo, run.env_id, run.variant, run.exp_name, run.seed)].append(run)
     groups: dict[tuple, list[Run]] = defaultdict(list)
     for key, candidates in sorted(by_seed.items()):
-        candidates.sort(key=lambda r: (r.finished, r.start_time))
+        candidates.sort(key=lambda r: (r.finished, r.complete, r.start_time))
         chosen = candidates[-1]
         if len(candidates) > 1:
             notes.append(f"{chosen.env_id} {chosen.exp_name} seed {chosen.seed}: {len(candidates)} run directories; "
@@ -365,7 +373,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
     rows, comparisons = [], []
     finals = {}
     for g in groups:
-        final = [run_return(r, r.last_step, args.window) for r in g.runs]
+        final = [run_return(r, r.last_step, args.window) if r.complete else math.nan for r in g.runs]
         half = [run_return(r, args.halfway * nominal_length(r), args.window) for r in g.runs]
         finals[id(g)] = summary(final)
         motifs = {}
@@ -377,7 +385,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 for r in g.runs]  # first to last event
         rows.append({"algo": g.algo, "env_id": g.env_id, "variant": g.variant, "exp_name": g.exp_name,
                      "label": g.label, "seeds": [r.seed for r in g.runs],
-                     "finished": sum(r.finished for r in g.runs),
+                     "finished": sum(r.complete for r in g.runs),
                      "steps": summary([r.last_step for r in g.runs]),
                      "final_return": finals[id(g)], "return_at_halfway": summary(half),
                      "wall_time_s": summary(wall), "motifs": motifs, "_group": g})
@@ -418,7 +426,7 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
         algo_groups = [g for g in groups if g.algo == algo]
         envs = sorted({g.env_id for g in algo_groups})
         out[algo] = {"envs": envs, "metrics": {}}
-        for metric, step_of in (("final_return", lambda r: r.last_step),
+        for metric, step_of in (("final_return", lambda r: r.last_step if r.complete else math.inf),
                                 ("return_at_halfway", lambda r: args.halfway * nominal_length(r))):
             scores = {id(g): np.array([run_return(r, step_of(r), args.window) for r in g.runs]) for g in algo_groups}
             bounds = {}
@@ -440,13 +448,15 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 if len(normalized):
                     per_label[g.label].append(normalized)
                     env_count[g.label] += 1
+            if metric == "final_return":
+                scored_envs = len(bounds)
             out[algo]["metrics"][metric] = {
                 label: {"envs": env_count[label], "runs": int(sum(len(s) for s in tasks)),
                         **stratified_bootstrap(tasks, args.bootstrap_reps, args.seed)}
                 for label, tasks in per_label.items()}
         for label, entry in out[algo]["metrics"]["final_return"].items():
-            if entry["envs"] < len(bounds):
-                notes.append(f"aggregate, {algo} {label}: scores from {entry['envs']} of {len(bounds)} envs only")
+            if entry["envs"] < scored_envs:
+                notes.append(f"aggregate, {algo} {label}: scores from {entry['envs']} of {scored_envs} envs only")
     return out
 
 
@@ -497,6 +507,7 @@ def plot_curves(ax, groups: list[Group], tag: str, args: Args, band: bool = True
             ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
         drawn = True
     ax.set_xlabel("environment steps")
+    ax.xaxis.set_major_formatter(EngFormatter())  # 150k, 1M: readable tick labels
     ax.grid(alpha=0.3)
     if drawn:
         ax.legend(fontsize=7)
@@ -521,12 +532,13 @@ def learning_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
 def ablation_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
     wrote = False
     for algo in sorted({g.algo for g in groups}):
-        panels = []
-        for env in sorted({g.env_id for g in groups if g.algo == algo}):
-            present = [g for g in groups if g.algo == algo and g.env_id == env and g.variant in ABLATION_VARIANTS
-                       and g.exp_name == f"{algo}_{g.variant}"]
+        panels = []  # one per env and sweep (exp names <algo>_<variant><suffix>)
+        ablation = [g for g in groups if g.algo == algo and g.variant in ABLATION_VARIANTS
+                    and g.exp_name.startswith(f"{algo}_{g.variant}")]
+        for env, suffix in sorted({(g.env_id, g.exp_name[len(f"{algo}_{g.variant}"):]) for g in ablation}):
+            present = [g for g in ablation if g.env_id == env and g.exp_name == f"{algo}_{g.variant}{suffix}"]
             if {g.variant for g in present} & {"motif", "criticality"}:
-                panels.append((env, present))
+                panels.append((env + (f" [{suffix}]" if suffix else ""), present))
         if not panels:
             continue
         fig, axes = panel_grid(len(panels))
@@ -589,7 +601,8 @@ DEFINITIONS = """\
 - **return at step s**: mean of the last {window} values of `charts/episodic_return` logged at
   steps <= s (fewer if fewer episodes have ended by then; undefined before the first one).
 - **final return**: the return at the run's last step (`done.json`'s `global_step`, else the
-  last logged step). **Return at {pct:g}%**: the return at {halfway:g} x the run's configured
+  last logged step); undefined for a run that stopped early (no `done.json` and under 95% of
+  its configured `total_timesteps`). **Return at {pct:g}%**: the return at {halfway:g} x the run's configured
   `total_timesteps`; undefined for a run that stopped before it.
 - **mean ± std (n=k)**: over the seeds of a group, std the sample standard deviation (ddof=1);
   `n=k/m` when only k of the group's m seeds have the value.
@@ -621,10 +634,14 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         who = f"{g.algo} {g.env_id} {g.label}"
         if len(g.runs) == 1:
             notes.append(f"{who}: a single seed ({g.runs[0].seed}); no std or band")
-        unfinished = [r.name for r in g.runs if not r.finished]
-        if unfinished:
-            notes.append(f"{who}: {len(unfinished)} run(s) without done.json (unfinished or older than it), "
-                         f"included as far as they got: {', '.join(unfinished)}")
+        stopped = [r.name for r in g.runs if not r.complete]
+        if stopped:
+            notes.append(f"{who}: {len(stopped)} run(s) stopped before their configured length (no done.json): "
+                         f"in the curves as far as they got, no final return: {', '.join(stopped)}")
+        older = [r.name for r in g.runs if r.complete and not r.finished]
+        if older:
+            notes.append(f"{who}: {len(older)} run(s) without done.json but logged to their configured length, "
+                         f"counted as finished: {', '.join(older)}")
         lengths = sorted({r.last_step for r in g.runs})
         if len(lengths) > 1:
             notes.append(f"{who}: runs of different lengths ({lengths[0]:,} to {lengths[-1]:,} steps); final "

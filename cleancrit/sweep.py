@@ -14,7 +14,9 @@ directory, so each run starts in a scratch directory whose ``runs`` entry is a l
 A (env, exp name, seed) combination is skipped when a run directory for it holds ``done.json``
 (and, with ``--total-timesteps``, was configured for that many steps); when one holds a
 checkpoint but no ``done.json`` and the algorithm's ``--help`` lists ``--resume``, the run is
-resumed instead of restarted. Failed runs are retried ``--retries`` times; each run's stdout
+resumed instead of restarted (with only ``--threads`` and ``--total-timesteps``: a resumed run
+keeps its saved settings). Failed runs are retried ``--retries`` times, from the failed
+attempt's checkpoint when it left one and the algorithm can resume, else afresh; each run's stdout
 and stderr go to ``<log-dir>/<env>__<exp_name>__<seed>.{stdout,stderr}.log`` (appended per
 attempt) and the runs that still fail are listed with their last stderr lines at the end.
 
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import functools
 import io
 import json
 import os
@@ -130,7 +133,8 @@ class Job:
     threads: int
     project_root: str
     copy_back: bool = False
-    resume_dir: str | None = None
+    resume_dir: str | None = None  # continue this run directory instead of starting a new one
+    resume_argv: list[str] = dataclasses.field(default_factory=list)  # the flags a resume may give
     attempt: int = 1
 
 
@@ -214,7 +218,8 @@ def existing_runs(runs_dir: Path) -> dict[str, list[tuple[Path, dict, bool]]]:
     return found
 
 
-def supports_resume(script: Path) -> bool:
+@functools.lru_cache(maxsize=None)
+def supports_resume(script: str) -> bool:
     """Whether the algorithm has a --resume flag (the checkpoint recipe of cleancrit.checkpoint)."""
     try:
         out = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
@@ -250,7 +255,8 @@ def execute_run(job: Job) -> Result:
         os.makedirs(out_runs, exist_ok=True)
         os.symlink(os.path.abspath(out_runs), os.path.join(scratch, "runs"))
         log_stem = os.path.join(scratch, "log") if job.copy_back else job.log_stem
-        argv = job.argv + (["--resume", job.resume_dir] if job.resume_dir else [])
+        # a resumed run keeps its saved settings: only the flags it may change are given
+        argv = ["--resume", job.resume_dir, *job.resume_argv] if job.resume_dir else job.argv
         command = [sys.executable, job.script, *argv]
         started = int(time.time())
         with open(log_stem + ".stdout.log", "a") as out, open(log_stem + ".stderr.log", "a") as err:
@@ -384,7 +390,7 @@ class RayBackend:
 def plan(args: Args, specs: list[RunSpec], runs_dir: Path, log_dir: Path, threads: int):
     """(jobs to run, number already complete): skip finished runs, resume unfinished ones."""
     found = existing_runs(runs_dir)
-    jobs, complete, resumable = [], 0, {}
+    jobs, complete = [], 0
     for spec in specs:
         dirs = found.get(spec.key, [])
         wanted = args.total_timesteps
@@ -398,17 +404,27 @@ def plan(args: Args, specs: list[RunSpec], runs_dir: Path, log_dir: Path, thread
         if args.total_timesteps is not None:
             argv += ["--total-timesteps", str(args.total_timesteps)]
         argv += VARIANT_FLAGS[spec.variant] + list(args.extra)
-        resume_dir = None
-        unfinished = [p for p, config, done in dirs if not done and
-                      any((p / name).is_file() for name in ("checkpoint.pt", "checkpoint.prev.pt"))]
-        if args.resume and not args.ray_copy_back and unfinished:
-            if script not in resumable:
-                resumable[script] = supports_resume(script)
-            if resumable[script]:
-                resume_dir = str(unfinished[-1].resolve())
-        jobs.append(Job(spec, str(script), argv, str(runs_dir.resolve()), str(log_dir.resolve() / spec.key),
-                        threads, str(PROJECT_ROOT), args.ray_copy_back, resume_dir))
+        resume_argv = ["--threads", str(threads)]
+        if args.total_timesteps is not None:
+            resume_argv += ["--total-timesteps", str(args.total_timesteps)]
+        job = Job(spec, str(script), argv, str(runs_dir.resolve()), str(log_dir.resolve() / spec.key),
+                  threads, str(PROJECT_ROOT), args.ray_copy_back, resume_argv=resume_argv)
+        unfinished = [p for p, config, done in dirs if not done and has_checkpoint(str(p))]
+        if unfinished and can_resume(args, job):
+            job.resume_dir = str(unfinished[-1].resolve())
+        jobs.append(job)
     return jobs, complete
+
+
+def has_checkpoint(run_dir: str | None) -> bool:
+    return run_dir is not None and any(os.path.isfile(os.path.join(run_dir, name))
+                                       for name in ("checkpoint.pt", "checkpoint.prev.pt"))
+
+
+def can_resume(args: Args, job: Job) -> bool:
+    """Resuming needs the flag, an algorithm with --resume, and the run directory on this
+    filesystem (not with --ray-copy-back)."""
+    return args.resume and not args.ray_copy_back and supports_resume(job.script)
 
 
 def run_sweep(args: Args) -> int:
@@ -431,8 +447,8 @@ def run_sweep(args: Args) -> int:
           f"backend {args.backend}, {workers} workers x {threads} threads", flush=True)
     if args.dry_run:
         for job in jobs:
-            extra = ["--resume", job.resume_dir] if job.resume_dir else []
-            print(" ".join(["python", os.path.relpath(job.script), *job.argv, *extra]))
+            argv = ["--resume", job.resume_dir, *job.resume_argv] if job.resume_dir else job.argv
+            print(" ".join(["python", os.path.relpath(job.script, PROJECT_ROOT), *argv]))
         return 0
     if not jobs:
         return 0
@@ -461,7 +477,11 @@ def run_sweep(args: Args) -> int:
                 if finished:
                     progress.update(f"finished {name}", done=+1, running=-1)
                 elif job.attempt <= args.retries:
-                    retry = dataclasses.replace(job, attempt=job.attempt + 1)
+                    # continue from the failed attempt's checkpoint when there is one (a stopped
+                    # or killed run), else start afresh
+                    resume_dir = result.run_dir if has_checkpoint(result.run_dir) and can_resume(args, job) \
+                        else None
+                    retry = dataclasses.replace(job, attempt=job.attempt + 1, resume_dir=resume_dir)
                     progress.update(f"failed {name} (exit {result.returncode}), attempt {retry.attempt} "
                                     f"of {args.retries + 1} follows; log {job.log_stem}.stderr.log",
                                     running=-1)

@@ -14,17 +14,19 @@ T0 = 1000.0  # wall time of each run's first event; returns are logged at T0 + s
 
 
 def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=True, config=None,
-              scatter=True):
-    """A run directory as the algorithms write it: events, config.json, done.json."""
+              scatter=True, end=None):
+    """A run directory as the algorithms write it: events up to step `end` (default: total),
+    config.json, done.json."""
+    end = total if end is None else end
     env, exp, seed, _ = name.split("__")
     d = os.path.join(runs, name)
     w = SummaryWriter(d)
     for m in (4, 5, 9, 10):
         w.add_scalar(f"crit/p{m}", p_first, 0, walltime=T0)
-        w.add_scalar(f"crit/p{m}", p_last, total, walltime=T0 + total / 10)
+        w.add_scalar(f"crit/p{m}", p_last, end, walltime=T0 + end / 10)
     for tag in report.CRITICALITY_TAGS:
         w.add_scalar(tag, 1.2, 0, walltime=T0)
-        w.add_scalar(tag, 1.0, total, walltime=T0 + total / 10)
+        w.add_scalar(tag, 1.0, end, walltime=T0 + end / 10)
     for step, r in returns:
         w.add_scalar("charts/episodic_return", r, step, walltime=T0 + step / 10)
     if scatter:
@@ -103,22 +105,23 @@ def test_tables_from_known_values(known_runs, tmp_path):
 
 def test_uneven_runs_are_stated(known_runs, tmp_path):
     steps = (100, 300, 500)
-    write_run(known_runs, "Env-v0__ppo_motif__1__1", zip(steps, (1, 2, 3)), total=1000, done=False)  # stopped
-    write_run(known_runs, "Env-v0__ppo_motif__1__2", zip(steps, (1, 2, 3)), total=1000, done=False)  # duplicate
+    write_run(known_runs, "Env-v0__ppo_motif__1__1", zip(steps, (1, 2, 3)), done=False, end=500)  # stopped
+    write_run(known_runs, "Env-v0__ppo_motif__1__2", zip(steps, (1, 2, 3)), done=False, end=500)  # duplicate
     write_run(known_runs, "Other-v0__ppo_vanilla__1__1", [], config={"hidden_size": 32})  # no episodes
     write_run(known_runs, "Other-v0__ppo_vanilla__2__1", [(10, 1.0)])
     out = tmp_path / "report"
     assert report.main(report.Args(runs_dir=known_runs, out=str(out), window=2, bootstrap_reps=50)) == 0
     md = (out / "report.md").read_text()
     assert "ppo Env-v0 motif: a single seed (1)" in md
-    assert "ppo Env-v0 motif: 1 run(s) without done.json" in md
+    assert "ppo Env-v0 motif: 1 run(s) stopped before their configured length" in md
     assert "2 run directories; used Env-v0__ppo_motif__1__2 (latest), ignored Env-v0__ppo_motif__1__1" in md
     assert "ppo Other-v0 vanilla: the seeds' configs differ (hidden_size: 16, 32)" in md
     assert "ppo Other-v0 vanilla: seed(s) 1 logged no charts/episodic_return" in md
     assert "ablation_ppo.png" in md  # motif exists for Env-v0
-    # the stopped motif run ends at step 500: its return at 50% is defined, the final is at 500
+    # the motif run stopped at step 500 of 1000: its return at 50% is defined, its final return not
     row = next(r for r in json.loads((out / "report.json").read_text())["groups"] if r["variant"] == "motif")
-    assert row["return_at_halfway"]["mean"] == 2.5 and row["final_return"]["mean"] == 2.5
+    assert row["return_at_halfway"]["mean"] == 2.5 and row["final_return"]["n"] == 0
+    assert "| ppo | Env-v0 | motif | 1 (0) | 500 (n=1) | n/a | n/a | 2.5 (n=1) | -90.9% |" in md
 
 
 def test_bad_input_is_one_line(tmp_path, capsys):

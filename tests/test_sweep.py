@@ -63,16 +63,66 @@ def test_variant_flags_and_skipping(tmp_path, capsys):
     assert "1 already complete" in out and "exp-name ppo_vanilla " not in out and "exp-name ppo_esn " in out
 
 
-def test_failed_runs_are_retried_and_reported(tmp_path, capsys):
-    runs = tmp_path / "runs"
-    code = sweep.main(["--runs-dir", str(runs), "--variants", "vanilla", "--seeds", "3", "--retries", "1",
-                       "--workers", "1", "--threads-per-run", "1", "--", "--num-envs", "0"])
-    assert code == 1
+# A stand-in for algos/ppo_crit.py (no torch: milliseconds per run) with the same run-directory
+# contract: --fail prints to stderr and exits 1; --stop leaves a checkpoint and exits 143 (as a
+# SIGTERM'd run does); --resume DIR continues DIR.
+FAKE_ALGO = """
+import argparse, json, os, sys, time
+p = argparse.ArgumentParser()
+for flag in ("--env-id", "--seed", "--exp-name", "--threads", "--total-timesteps", "--resume"):
+    p.add_argument(flag)
+p.add_argument("--fail", action="store_true")
+p.add_argument("--stop", action="store_true")
+a = p.parse_args()
+if a.resume:
+    run_dir = a.resume
+else:
+    if a.fail:
+        sys.exit("fake_algo: boom")
+    run_dir = f"runs/{a.env_id}__{a.exp_name}__{a.seed}__{int(time.time())}"
+    os.makedirs(run_dir)
+    json.dump({"env_id": a.env_id, "exp_name": a.exp_name, "seed": int(a.seed)}, open(f"{run_dir}/config.json", "w"))
+    if a.stop:
+        open(f"{run_dir}/checkpoint.pt", "w").write("step 64")
+        sys.exit(143)
+json.dump({"global_step": 128, "resumed": bool(a.resume)}, open(f"{run_dir}/done.json", "w"))
+"""
+
+
+@pytest.fixture
+def fake_project(tmp_path, monkeypatch):
+    (tmp_path / "project" / "algos").mkdir(parents=True)
+    (tmp_path / "project" / "algos" / "ppo_crit.py").write_text(FAKE_ALGO)
+    monkeypatch.setattr(sweep, "PROJECT_ROOT", tmp_path / "project")
+    sweep.supports_resume.cache_clear()
+    yield tmp_path / "runs"
+    sweep.supports_resume.cache_clear()
+
+
+def fake_sweep(runs, *extra, retries=1):
+    return sweep.main(["--runs-dir", str(runs), "--env-ids", "Env-v0", "--variants", "vanilla", "--seeds", "3",
+                       "--retries", str(retries), "--workers", "1", "--threads-per-run", "1", "--", *extra])
+
+
+def test_failed_runs_are_retried_and_reported(fake_project, capsys):
+    assert fake_sweep(fake_project, "--fail") == 1
     out = capsys.readouterr().out
-    assert "failed InvertedPendulum-v5__ppo_vanilla__3 (exit 1) after 2 attempts" in out
-    assert "num-envs" in out  # the stderr tail of the last attempt names the bad flag
-    log = (runs / "sweep_logs" / "InvertedPendulum-v5__ppo_vanilla__3.stderr.log").read_text()
-    assert log.count("=== attempt") == 2
+    assert "failed Env-v0__ppo_vanilla__3 (exit 1) after 2 attempts" in out
+    assert "fake_algo: boom" in out  # the stderr tail of the last attempt
+    assert (fake_project / "sweep_logs" / "Env-v0__ppo_vanilla__3.stderr.log").read_text().count("=== attempt") == 2
+
+
+def test_a_stopped_run_is_resumed(fake_project, capsys):
+    # the first attempt stops with a checkpoint; the retry continues that run directory
+    assert fake_sweep(fake_project, "--stop") == 0
+    (run,) = [p for p in fake_project.iterdir() if p.name.startswith("Env-v0__")]
+    assert json.loads((run / "done.json").read_text())["resumed"] is True
+    assert f"--resume {run} --threads 1" in (fake_project / "sweep_logs" / "Env-v0__ppo_vanilla__3.stdout.log").read_text()
+    # an unfinished run with a checkpoint found at the start is resumed too, not restarted
+    (run / "done.json").unlink()
+    capsys.readouterr()
+    assert fake_sweep(fake_project, "--fail", retries=0) == 0  # a new run would fail
+    assert "1 to resume" in capsys.readouterr().out and (run / "done.json").is_file()
 
 
 def test_tiny_local_sweep_then_report(tmp_path, capsys):
