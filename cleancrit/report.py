@@ -135,12 +135,16 @@ class Group:
     env_id: str
     variant: str
     exp_name: str
+    total_timesteps: int | None
     runs: list[Run]
+    length_in_label: bool = False  # set when groups differ only in their configured length
 
     @property
     def label(self) -> str:
-        """The variant, with the exp name when it is not the sweep's <algo>_<variant>."""
-        return self.variant if self.exp_name == f"{self.algo}_{self.variant}" else f"{self.variant} [{self.exp_name}]"
+        """The variant, with the exp name when it is not the sweep's <algo>_<variant>, and the
+        configured length when that alone tells two groups apart."""
+        label = self.variant if self.exp_name == f"{self.algo}_{self.variant}" else f"{self.variant} [{self.exp_name}]"
+        return label + (f", {self.total_timesteps or '?'} steps" if self.length_in_label else "")
 
 
 class ReportError(Exception):
@@ -227,23 +231,29 @@ def find_runs(runs_dir: str, include: str = "*") -> list[str]:
 
 
 def group_runs(runs: list[Run], notes: list[str]) -> list[Group]:
-    """Groups by (algo, env, variant, exp name); one run per seed (the finished one, else the
-    latest), the others named in the notes."""
+    """Groups by (algo, env, variant, exp name, configured length); one run per seed (the
+    finished one, else the latest), the others named in the notes."""
     by_seed: dict[tuple, list[Run]] = defaultdict(list)
     for run in runs:
-        by_seed[(run.algo, run.env_id, run.variant, run.exp_name, run.seed)].append(run)
+        by_seed[(run.algo, run.env_id, run.variant, run.exp_name, run.total_timesteps or 0, run.seed)].append(run)
     groups: dict[tuple, list[Run]] = defaultdict(list)
     for key, candidates in sorted(by_seed.items()):
         candidates.sort(key=lambda r: (r.finished, r.complete, r.start_time))
         chosen = candidates[-1]
         if len(candidates) > 1:
+            why = "finished" if chosen.finished else "complete" if chosen.complete else "latest"
             notes.append(f"{chosen.env_id} {chosen.exp_name} seed {chosen.seed}: {len(candidates)} run directories; "
-                         f"used {chosen.name} ({'finished' if chosen.finished else 'latest'}), ignored "
-                         + ", ".join(r.name for r in candidates[:-1]))
-        groups[key[:4]].append(chosen)
+                         f"used {chosen.name} ({why}), ignored " + ", ".join(r.name for r in candidates[:-1]))
+        groups[key[:5]].append(chosen)
     order = {v: i for i, v in enumerate(VARIANT_ORDER)}
-    return sorted((Group(*key, runs=sorted(rs, key=lambda r: r.seed)) for key, rs in groups.items()),
-                  key=lambda g: (g.algo, g.env_id, order.get(g.variant, len(order)), g.variant, g.exp_name))
+    out = sorted((Group(*key[:4], total_timesteps=key[4] or None, runs=sorted(rs, key=lambda r: r.seed))
+                  for key, rs in groups.items()),
+                 key=lambda g: (g.algo, g.env_id, order.get(g.variant, len(order)), g.variant, g.exp_name,
+                                g.total_timesteps or 0))
+    names = [(g.algo, g.env_id, g.variant, g.exp_name) for g in out]
+    for g, name in zip(out, names):
+        g.length_in_label = names.count(name) > 1
+    return out
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -356,15 +366,17 @@ def mean_and_band(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 # ----------------------------------------------------------------------------- the tables
 
 def vanilla_of(groups: list[Group], group: Group) -> Group | None:
-    """The vanilla group for `group`'s algorithm and env: <algo>_vanilla<suffix> when the group's
-    exp name is <algo>_<variant><suffix>, else the only vanilla group there."""
+    """The vanilla group for `group`'s algorithm and env. For the sweep's exp names
+    (<algo>_<variant><suffix>): <algo>_vanilla<suffix>, the one with the same configured length
+    if there are several. For other exp names: the only vanilla group there, if there is one."""
     candidates = [g for g in groups if g.algo == group.algo and g.env_id == group.env_id and g.variant == "vanilla"]
     prefix = f"{group.algo}_{group.variant}"
     if group.exp_name.startswith(prefix):
         wanted = f"{group.algo}_vanilla{group.exp_name[len(prefix):]}"
-        for g in candidates:
-            if g.exp_name == wanted:
-                return g
+        candidates = [g for g in candidates if g.exp_name == wanted]
+        same_length = [g for g in candidates if g.total_timesteps == group.total_timesteps]
+        if len(same_length) == 1:
+            return same_length[0]
     return candidates[0] if len(candidates) == 1 else None
 
 
@@ -403,6 +415,9 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                          "percent changes and Table 1 left out")
         if ref_row is None:
             continue
+        if reference.total_timesteps != g.total_timesteps:
+            notes.append(f"{g.algo} {g.env_id} {g.label}: compared with vanilla runs of another configured length "
+                         f"({reference.total_timesteps} against {g.total_timesteps} steps)")
         means = [row["final_return"]["mean"], ref_row["final_return"]["mean"]]
         threshold = min(means) if None not in means else math.nan
         hits = [time_to_threshold(r, threshold, args.window) for r in g.runs]
@@ -747,7 +762,11 @@ def main(args: Args) -> int:
             raise ReportError("--window >= 1, 0 < --halfway <= 1, --grid >= 2 and --bootstrap-reps >= 1 are needed")
         runs, skipped = [], []
         for path in find_runs(args.runs_dir, args.include):
-            run = load_run(path)
+            try:
+                run = load_run(path)
+            except OSError as e:  # e.g. removed while the report reads the folder
+                skipped.append(f"{path}: unreadable ({e}); skipped")
+                continue
             if run is not None and run.scalars:
                 runs.append(run)
             else:
