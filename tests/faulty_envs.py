@@ -5,13 +5,14 @@ import numpy as np
 
 
 class NanObsEnv(gym.Env):
-    """A 3-d observation that turns NaN after ``nan_after`` steps."""
+    """A 3-d observation (or, with ``what="reward"``, the reward) that turns NaN after
+    ``nan_after`` steps."""
 
     observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
     action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 
-    def __init__(self, nan_after: int = 300):
-        self.nan_after, self.t = nan_after, 0
+    def __init__(self, nan_after: int = 300, what: str = "obs"):
+        self.nan_after, self.what, self.t = nan_after, what, 0
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -20,10 +21,15 @@ class NanObsEnv(gym.Env):
     def step(self, action):
         self.t += 1
         obs = self.np_random.normal(size=3).astype(np.float32)
+        reward = 1.0
         if self.t > self.nan_after:
-            obs[:] = np.nan
-        return obs, 1.0, False, self.t % 50 == 0, {}
+            if self.what == "reward":
+                reward = float("nan")
+            else:
+                obs[:] = np.nan
+        return obs, reward, False, self.t % 50 == 0, {}
 
 
 gym.register("NanObs-v0", entry_point=NanObsEnv)
+gym.register("NanReward-v0", entry_point=NanObsEnv, kwargs={"what": "reward"})
 gym.register("SyncTrunc-v0", entry_point=NanObsEnv, kwargs={"nan_after": 10**9})

@@ -1,0 +1,292 @@
+"""Checkpoints, resume and clean stops for the algorithms in algos/ (torch + stdlib only).
+
+A run directory holds ``checkpoint.pt`` (the latest) and ``checkpoint.prev.pt`` (the one
+before). ``save_checkpoint`` writes ``checkpoint.pt.tmp``, fsyncs it, moves the old latest to
+``checkpoint.prev.pt`` and renames the new file into place, so at every instant at least one
+of the two is a complete file; ``load_checkpoint`` falls back to the previous one (with a line
+on stderr) when the latest is missing or unreadable. Checkpoints are pickles (``torch.load``
+with ``weights_only=False``): load only runs you made.
+
+Integration recipe for an algorithm ``algos/<algo>_crit.py``:
+
+1. Args get ``checkpoint_every: int = 10`` (updates; 0 = only at the end and on a stop) and
+   ``resume: str | None = None``. In ``parse_args``, when ``--resume DIR`` is given::
+
+       ckpt = load_checkpoint(DIR, algo="<algo>")
+       args = tyro.cli(Args, default=args_from_dict(Args, ckpt["args"] | {"resume": DIR}))
+       check_same_config(ckpt["args"], dataclasses.asdict(args), may_change=MAY_CHANGE)
+
+   so the saved settings are the defaults, explicit flags in ``MAY_CHANGE`` (e.g.
+   ``total_timesteps``, ``checkpoint_every``, ``threads``) override them, and any other
+   changed flag is refused with one line naming it.
+2. The state dict (anything ``torch.save`` can pickle)::
+
+       {"algo": "<algo>", "args": dataclasses.asdict(args), "run_name": ..., "global_step": ...,
+        "update": ..., "models": {name: net.state_dict()}, "optimizers": {name: opt.state_dict()},
+        "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(...),
+        ...  # plus whatever else the loop reads: replay buffer, noise process, counters}
+
+   ``save_checkpoint`` refuses (FloatingPointError naming the entry) a state holding a
+   non-finite float tensor or array, so a NaN never replaces the last good checkpoint; save
+   only the filled part of a replay buffer (``np.empty`` slots may hold NaN bit patterns).
+3. In the loop, at an update boundary, every ``checkpoint_every`` updates, at the end, and
+   when ``stop.requested``: ``save_checkpoint(run_dir, state, writer=writer)`` (it flushes
+   TensorBoard first, so every point up to the checkpoint step is on disk). After a stop,
+   ``stop.exit(...)`` prints how to resume and exits with 128 + the signal number (143 for
+   SIGTERM, 130 for SIGINT). Wrap the loop in ``with StopFlag() as stop:`` (or
+   ``stop = StopFlag().install()`` and ``stop.restore()`` in the ``finally``). A second signal
+   raises KeyboardInterrupt at once: let it end the process, the last checkpoint is intact.
+   Write ``done.json`` only after the final checkpoint and model.pt, on success.
+4. Resume: re-create the envs; ``set_env_state(envs, ckpt["env_state"])`` *before*
+   ``envs.reset`` (the reset observation is normalised with the restored statistics); reset
+   them (in-flight episodes restart, with a seed derived from the step); load the networks
+   and optimisers; ``set_rng_state(ckpt["rng"])`` last, just before the loop; continue
+   the counters; ``writer = summary_writer(run_dir, resume_step=ckpt["global_step"])``.
+   The writer's purge step drops every point a killed process logged after its last
+   checkpoint (TensorBoard's ``EventAccumulator`` and the UI apply it), so each series is
+   unbroken and has no duplicate steps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import random
+import signal
+import sys
+from typing import Iterable
+
+import numpy as np
+import torch
+
+CHECKPOINT, PREVIOUS = "checkpoint.pt", "checkpoint.prev.pt"
+
+
+# --- saving and loading -------------------------------------------------------------------
+
+def non_finite_entry(obj, path: str = "") -> str | None:
+    """The path (``models/actor/W``) of the first float tensor or array with a NaN or Inf in
+    a nested dict/list/tuple, or None."""
+    if isinstance(obj, torch.Tensor):
+        return path if obj.is_floating_point() and not torch.isfinite(obj).all() else None
+    if isinstance(obj, np.ndarray):
+        return path if obj.dtype.kind == "f" and not np.isfinite(obj).all() else None
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, (list, tuple)) else ()
+    for key, value in items:
+        found = non_finite_entry(value, f"{path}/{key}" if path else str(key))
+        if found is not None:
+            return found
+    return None
+
+
+def save_checkpoint(run_dir: str, state: dict, writer=None, check_finite: bool = True) -> str:
+    """Write ``state`` atomically to ``run_dir/checkpoint.pt`` (the old one becomes
+    ``checkpoint.prev.pt``); flush ``writer`` (a SummaryWriter) first. Returns the path."""
+    if check_finite and (bad := non_finite_entry(state)) is not None:
+        raise FloatingPointError(f"not checkpointing a non-finite state ({bad}); "
+                                 f"the last good checkpoint stays in {run_dir}")
+    if writer is not None:
+        writer.flush()
+    path, prev, tmp = (os.path.join(run_dir, n) for n in (CHECKPOINT, PREVIOUS, CHECKPOINT + ".tmp"))
+    with open(tmp, "wb") as f:
+        torch.save(state, f)
+        f.flush()
+        os.fsync(f.fileno())
+    if os.path.exists(path):
+        os.replace(path, prev)  # from here until the next line only prev exists; load copes
+    os.replace(tmp, path)
+    try:  # make the renames durable too
+        fd = os.open(run_dir, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError:
+        pass
+    return path
+
+
+def load_checkpoint(run_dir: str, algo: str | None = None, map_location="cpu") -> dict:
+    """The latest readable checkpoint of ``run_dir``: ``checkpoint.pt``, else
+    ``checkpoint.prev.pt`` with a line on stderr (an unreadable ``checkpoint.pt`` is then moved
+    to ``checkpoint.pt.unreadable``, so that the next save keeps the good one). ValueError with
+    one line when the directory or a readable checkpoint is missing, or when it was written by
+    another ``algo``. The returned dict gets ``"path"``, the file it came from."""
+    if not os.path.isdir(run_dir):
+        raise ValueError(f"no such run directory: {run_dir}")
+    problems = []
+    for name in (CHECKPOINT, PREVIOUS):
+        path = os.path.join(run_dir, name)
+        if not os.path.exists(path):
+            problems.append(f"{name} missing")
+            continue
+        try:
+            state = torch.load(path, map_location=map_location, weights_only=False)
+            if not isinstance(state, dict) or "global_step" not in state:
+                raise ValueError("not a checkpoint dict")
+        except Exception as e:  # truncated zip, bad pickle, wrong content: try the next one
+            why = f"{type(e).__name__}: {(str(e).splitlines() or [''])[0][:100]}"
+            if name == CHECKPOINT and os.path.exists(os.path.join(run_dir, PREVIOUS)):
+                # set it aside, or the next save would rotate it over the good previous one
+                os.replace(path, path + ".unreadable")
+                why += f"; moved to {CHECKPOINT}.unreadable"
+            problems.append(f"{name} unreadable ({why})")
+            continue
+        if problems:
+            print(f"warning: {'; '.join(problems)}; using {path} (step {state['global_step']})",
+                  file=sys.stderr, flush=True)
+        if algo is not None and state.get("algo") != algo:
+            raise ValueError(f"{path} is a {state.get('algo')!r} checkpoint, not {algo!r}")
+        state["path"] = path
+        return state
+    raise ValueError(f"no usable checkpoint in {run_dir}: {'; '.join(problems)}")
+
+
+# --- configuration on resume --------------------------------------------------------------
+
+def args_from_dict(cls, data: dict):
+    """``cls()`` (a dataclass with defaults) updated from a saved ``dataclasses.asdict``;
+    nested dataclass fields are rebuilt too, unknown keys are ignored."""
+    base = cls() if isinstance(cls, type) else cls
+    values = {}
+    for f in dataclasses.fields(base):
+        if f.name in data:
+            current, value = getattr(base, f.name), data[f.name]
+            if dataclasses.is_dataclass(current) and isinstance(value, dict):
+                value = args_from_dict(current, value)
+            values[f.name] = value
+    return dataclasses.replace(base, **values)
+
+
+def _leaves(d: dict) -> dict:
+    out = {}
+    for k, v in d.items():
+        out.update(_leaves(v) if isinstance(v, dict) else {k: v})
+    return out
+
+
+def check_same_config(saved: dict, current: dict, may_change: Iterable[str] = ()) -> None:
+    """ValueError naming the first setting (as its flag) that differs between a saved run's
+    args and the resumed ones, unless it is in ``may_change``. Nested dicts compare by leaf
+    name (tyro's OmitArgPrefixes flags)."""
+    saved, current, may_change = _leaves(saved), _leaves(current), set(may_change) | {"resume"}
+    for key in sorted(set(saved) | set(current)):
+        if key in may_change or saved.get(key) == current.get(key):
+            continue
+        flag = "--" + key.replace("_", "-")
+        allowed = ", ".join("--" + k.replace("_", "-") for k in sorted(may_change - {"resume"}))
+        raise ValueError(f"--resume: {flag} {current.get(key)} differs from the run's {saved.get(key)}; "
+                         f"a resumed run keeps its settings (only {allowed} may change)")
+
+
+# --- RNG and environment state ------------------------------------------------------------
+
+def rng_state() -> dict:
+    """Python ``random``, NumPy's global generator, torch CPU and (when present) CUDA."""
+    return {"python": random.getstate(), "numpy": np.random.get_state(),
+            "torch": torch.get_rng_state(),
+            "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None}
+
+
+def set_rng_state(state: dict) -> None:
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"].cpu())
+    if state.get("cuda") is not None and torch.cuda.is_available():
+        for i, s in enumerate(state["cuda"][:torch.cuda.device_count()]):
+            torch.cuda.set_rng_state(s.cpu(), i)
+
+
+def _wrappers(envs):
+    e = envs
+    while e is not None:
+        yield e
+        e = getattr(e, "env", None)
+
+
+def _rms(attr, envs):
+    """The first wrapper's own ``attr`` (a RunningMeanStd) down the stack, or None."""
+    for w in _wrappers(envs):
+        if vars(w).get(attr) is not None:
+            return vars(w)[attr]
+    return None
+
+
+def env_state(envs) -> dict:
+    """Normalisation statistics in a vector env's wrapper stack: observation
+    (cleancrit.envs.NormalizeObservation's ``obs_rms``) and reward (gymnasium
+    NormalizeReward's ``return_rms``); None where the wrapper is absent."""
+    out = {}
+    for key, attr in (("obs_rms", "obs_rms"), ("return_rms", "return_rms")):
+        rms = _rms(attr, envs)
+        out[key] = None if rms is None else {"mean": np.array(rms.mean, dtype=np.float64),
+                                             "var": np.array(rms.var, dtype=np.float64),
+                                             "count": float(rms.count)}
+    return out
+
+
+def set_env_state(envs, state: dict) -> None:
+    """Restore ``env_state`` into freshly made envs (call before ``envs.reset``)."""
+    for key in ("obs_rms", "return_rms"):
+        saved, rms = state.get(key), _rms(key, envs)
+        if (saved is None) != (rms is None):
+            raise ValueError(f"checkpoint {'has' if saved is not None else 'lacks'} {key} "
+                             f"but the rebuilt envs {'do not' if rms is None else 'do'}")
+        if saved is not None:
+            rms.mean, rms.var, rms.count = saved["mean"].copy(), saved["var"].copy(), saved["count"]
+
+
+# --- TensorBoard continuation and clean stops ---------------------------------------------
+
+def summary_writer(run_dir: str, resume_step: int | None = None):
+    """A SummaryWriter on ``run_dir``. When resuming from a checkpoint taken at step S, events
+    the previous process logged at steps > S (after its last checkpoint) are purged."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(run_dir, purge_step=None if resume_step is None else resume_step + 1)
+
+
+class StopFlag:
+    """``with StopFlag() as stop:`` (or ``stop = StopFlag().install()`` ... ``stop.restore()``
+    in a ``finally``) turns SIGTERM and SIGINT into ``stop.requested`` (the signal's name),
+    for the loop to act on at its next update boundary; a second signal raises
+    KeyboardInterrupt at once. The previous handlers come back on exit."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGINT)
+
+    def __init__(self):
+        self.requested, self.signum, self._old = None, None, {}
+
+    def _handle(self, signum, frame):
+        if self.requested:  # second signal: stop now; the last checkpoint is intact
+            raise KeyboardInterrupt
+        self.requested, self.signum = signal.Signals(signum).name, signum
+        # os.write, not print: a handler may interrupt a print to the same stream
+        os.write(2, f"{self.requested} received: stopping after this update (send it again to "
+                    f"stop now)\n".encode())
+
+    def install(self) -> "StopFlag":
+        try:
+            for s in self.SIGNALS:
+                self._old[s] = signal.signal(s, self._handle)
+        except ValueError:  # not the main thread: no handlers
+            pass
+        return self
+
+    def restore(self) -> None:
+        for s, old in self._old.items():
+            signal.signal(s, old)
+        self._old = {}
+
+    def __enter__(self):
+        return self.install()
+
+    def __exit__(self, *exc):
+        self.restore()
+        return False
+
+    def exit(self, script: str, run_dir: str, step: int):
+        """Say where the checkpoint is and how to resume; exit with 128 + the signal number."""
+        print(f"{script}: {self.requested}: checkpoint saved at step {step} in {run_dir}; "
+              f"resume with: python {script} --resume {run_dir}", file=sys.stderr, flush=True)
+        raise SystemExit(128 + self.signum)

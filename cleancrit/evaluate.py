@@ -1,0 +1,166 @@
+"""Deterministic evaluation of a saved agent, for every algorithm in algos/.
+
+    python -m cleancrit.evaluate runs/<run_name> [--episodes 10] [--seed S] [--capture-video]
+
+Reads ``config.json`` (its ``"algo"``, e.g. ``"ppo"``), imports ``algos/<algo>_crit.py`` by
+path, loads the run's latest checkpoint (``checkpoint.pt``, else ``checkpoint.prev.pt``, else
+the final ``model.pt``) and plays ``--episodes`` episodes in one env built with the run's env
+settings (``env_id``, ``max_episode_steps``, ``flicker_p``, ``obs_noise_std``,
+``sensor_dropout_p`` from config.json), without reward normalisation and with the saved
+observation normalisation frozen. Prints the mean +- std (population std) of the raw episodic
+returns and writes them, with each episode's return and length, to ``runs/<run_name>/eval.json``.
+``--capture-video`` records to ``runs/<run_name>/eval/videos`` (gymnasium's RecordVideo, which
+needs moviepy; it records episodes 0, 1, 8, 27, ...; without a display MuJoCo is told to render
+through EGL, ``MUJOCO_GL=egl``, unless MUJOCO_GL is set).
+
+The contract every ``algos/<algo>_crit.py`` provides::
+
+    def load_policy(checkpoint: dict, envs) -> policy
+
+``checkpoint`` is the dict the algorithm saved (it has ``"args"``, the run's
+``dataclasses.asdict(args)``, and the networks); ``envs`` is the evaluation vector env (for
+its ``single_observation_space`` / ``single_action_space``). Everything is on the CPU. The
+policy has
+
+    policy.initial_state(num_envs) -> state
+        the recurrent state before any step (anything: a tensor, a tuple such as
+        (h, previous action) -- only the policy reads it)
+    policy.act(obs: torch.Tensor [num_envs, *obs_shape] float32, state,
+               starts: torch.Tensor [num_envs] float32, 1.0 where an episode begins at this
+               step) -> (actions: np.ndarray for envs.step, new state)
+        the deterministic action (the mean for Box actions, the argmax for Discrete), with
+        the state reset wherever ``starts`` is 1; no gradients needed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from cleancrit.checkpoint import load_checkpoint
+from cleancrit.envs import NormalizeObservation, make_vector_env
+
+ALGOS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "algos")
+
+
+def import_algo(algo: str):
+    """``algos/<algo>_crit.py`` as a module (its ``main`` is not run)."""
+    path = os.path.join(ALGOS_DIR, f"{algo}_crit.py")
+    if not os.path.exists(path):
+        raise ValueError(f"config.json names algo {algo!r} but there is no {path}")
+    spec = importlib.util.spec_from_file_location(f"{algo}_crit", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while it executes
+    spec.loader.exec_module(module)
+    if not hasattr(module, "load_policy"):
+        raise ValueError(f"{path} has no load_policy(checkpoint, envs) (see cleancrit/evaluate.py)")
+    return module
+
+
+def load_agent_state(run_dir: str) -> dict:
+    """The latest checkpoint, or model.pt for runs without one."""
+    try:
+        return load_checkpoint(run_dir)
+    except ValueError as e:
+        model = os.path.join(run_dir, "model.pt")
+        if not os.path.exists(model):
+            raise ValueError(f"{e}, and no model.pt") from None
+        try:
+            state = torch.load(model, map_location="cpu", weights_only=False)
+        except Exception as err:
+            raise ValueError(f"{model} unreadable ({type(err).__name__})") from None
+        print(f"note: {e}; evaluating {model}", file=sys.stderr)
+        state["path"] = model
+        return state
+
+
+def make_eval_env(config: dict, obs_rms: dict | None, seed: int, run_dir: str, capture_video: bool):
+    """One env with the run's settings, no reward normalisation, frozen observation statistics."""
+    envs = make_vector_env(config["env_id"], 1, seed, normalize=False, run_dir=f"{run_dir}/eval",
+                           capture_video=capture_video,
+                           max_episode_steps=config.get("max_episode_steps"),
+                           sensor_noise=dict(flicker_p=config.get("flicker_p", 0.0),
+                                             noise_std=config.get("obs_noise_std", 0.0),
+                                             dropout_p=config.get("sensor_dropout_p", 0.0)))
+    if obs_rms is not None:
+        envs = NormalizeObservation(envs)
+        envs.obs_rms.mean, envs.obs_rms.var, envs.obs_rms.count = obs_rms["mean"], obs_rms["var"], obs_rms["count"]
+        envs.update_stats = False
+    return envs
+
+
+def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False) -> dict:
+    """Play ``episodes`` deterministic episodes; write and return the eval.json record."""
+    run_dir = os.path.normpath(run_dir)
+    if episodes <= 0:
+        raise ValueError(f"--episodes must be > 0, got {episodes}")
+    config_path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(config_path):
+        raise ValueError(f"{run_dir}: no config.json (not a run directory?)")
+    with open(config_path) as f:
+        config = json.load(f)
+    if "algo" not in config:
+        raise ValueError(f"{config_path} has no 'algo' key")
+    module = import_algo(config["algo"])
+    ckpt = load_agent_state(run_dir)
+    seed = (config.get("seed", 0) + 10_000) if seed is None else seed
+    obs_rms = (ckpt.get("env_state") or {}).get("obs_rms", ckpt.get("obs_rms"))  # model.pt: "obs_rms"
+    envs = make_eval_env(config, obs_rms, seed, run_dir, capture_video)
+    try:
+        policy = module.load_policy(ckpt, envs)
+        returns, lengths = [], []
+        state = policy.initial_state(1)
+        obs, _ = envs.reset(seed=seed)
+        starts = torch.ones(1)
+        start = time.time()
+        while len(returns) < episodes:
+            actions, state = policy.act(torch.as_tensor(obs, dtype=torch.float32), state, starts)
+            obs, _, term, trunc, info = envs.step(actions)
+            starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
+            if "_episode" in info and info["_episode"][0]:
+                returns.append(float(info["episode"]["r"][0]))
+                lengths.append(int(info["episode"]["l"][0]))
+    finally:
+        envs.close()
+    record = {"algo": config["algo"], "checkpoint": os.path.basename(ckpt["path"]),
+              "global_step": ckpt.get("global_step"), "episodes": episodes, "seed": seed,
+              "deterministic": True, "mean_return": float(np.mean(returns)),
+              "std_return": float(np.std(returns)), "returns": returns, "lengths": lengths,
+              "wall_time_s": time.time() - start}
+    tmp = os.path.join(run_dir, "eval.json.tmp")
+    with open(tmp, "w") as f:
+        json.dump(record, f, indent=2)
+    os.replace(tmp, os.path.join(run_dir, "eval.json"))
+    return record
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m cleancrit.evaluate", description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir", help="runs/<run_name>")
+    p.add_argument("--episodes", type=int, default=10, help="episodes to play (default 10)")
+    p.add_argument("--seed", type=int, default=None, help="env seed (default: the run's seed + 10000)")
+    p.add_argument("--capture-video", action="store_true", help="record to <run_dir>/eval/videos")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    a = p.parse_args(argv)
+    torch.set_num_threads(a.threads)
+    if a.capture_video and not os.environ.get("DISPLAY"):  # headless: MuJoCo renders through EGL
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        r = evaluate(a.run_dir, a.episodes, a.seed, a.capture_video)
+    except (ValueError, FloatingPointError, gym.error.DependencyNotInstalled) as e:
+        sys.exit(f"evaluate: error: {e}")
+    print(f"{a.run_dir} ({r['algo']}, {r['checkpoint']}, step {r['global_step']}): return "
+          f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} deterministic episodes "
+          f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}")
+
+
+if __name__ == "__main__":
+    main()
