@@ -102,6 +102,8 @@ class Args:
     """N, the number of recurrent units of the actor's (regularized) core"""
     critic_hidden_size: int | None = None
     """units of each critic's core (None: same as hidden_size)"""
+    q_hidden_size: int = 256
+    """width of the two hidden layers of the Q head (reads the critic's state and the action)"""
     critic_cell: Literal["residual", "tanh"] = "tanh"
     """the critics' cell (not regularized or studied)"""
     dt: float = 1.0
@@ -128,7 +130,7 @@ class Args:
 
 def validate(args: Args) -> None:
     positive = ("total_timesteps", "learning_rate", "num_envs", "buffer_size", "batch_size", "seq_len",
-                "train_every", "policy_frequency", "hidden_size", "dt", "log_every", "diag_every", "threads")
+                "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads")
     for name in positive:
         if getattr(args, name) <= 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
@@ -170,8 +172,8 @@ class Critic(nn.Module):
         n = args.critic_hidden_size or args.hidden_size
         self.core = crit_core.ResidualRNN(in_dim, n, dt=args.dt, cell=args.critic_cell,
                                           self_weight=args.self_weight)
-        self.q = nn.Sequential(nn.Linear(n + action_dim, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(),
-                               nn.Linear(256, 1))
+        m = args.q_hidden_size
+        self.q = nn.Sequential(nn.Linear(n + action_dim, m), nn.ReLU(), nn.Linear(m, m), nn.ReLU(), nn.Linear(m, 1))
 
     def forward(self, states, action):
         return self.q(torch.cat([states, action], -1)).squeeze(-1)
@@ -256,7 +258,7 @@ def train(args: Args):
     prev_action = np.zeros((E, act_dim), dtype=np.float32)
     start = np.ones(E, dtype=bool)  # the next step begins an episode
     recent_returns = deque(maxlen=20)
-    global_step, num_updates, start_time = 0, 0, time.time()
+    global_step, num_updates, start_time, learn_start = 0, 0, time.time(), None
     reg_stats, diag = None, {}
     next_log, next_diag = args.log_every, 0
     log_scatter(writer, actor, args, 0, "before")
@@ -295,6 +297,8 @@ def train(args: Args):
             if global_step < args.learning_starts or (global_step // E) % args.train_every or not rb.sampleable(window):
                 continue
             # Learn from a batch of windows [window, batch, ...].
+            if learn_start is None:
+                learn_start = (time.time(), global_step)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
@@ -359,6 +363,9 @@ def train(args: Args):
                         writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
                 sps = int(global_step / (time.time() - start_time))
                 writer.add_scalar("charts/SPS", sps, global_step)
+                if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
+                    writer.add_scalar("charts/SPS_learning", (global_step - learn_start[1]) /
+                                      (time.time() - learn_start[0]), global_step)
                 ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
                 props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
                 print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "

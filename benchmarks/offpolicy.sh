@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 algos=${1:-td3 sac ddpg}; seeds=${2:-1 2 3}; steps=${3:-50000}; parallel=${4:-1}
-CPU="--hidden-size 64 --critic-hidden-size 32 --seq-len 8 --burn-in 4 --batch-size 32 --train-every 2"
+CPU="--hidden-size 64 --critic-hidden-size 32 --seq-len 8 --burn-in 4 --batch-size 32 --q-hidden-size 64 --train-every 2"
 export OMP_NUM_THREADS=1
 jobs=()
 for seed in $seeds; do

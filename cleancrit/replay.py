@@ -70,6 +70,23 @@ class SequenceReplayBuffer:
             n += 1
         return n
 
+    FIELDS = ("obs", "next_obs", "prev_action", "action", "reward", "terminated", "start")
+
+    def state_dict(self) -> dict:
+        """The filled slots, the pointers and the sampling generator (for checkpoints)."""
+        return {k: getattr(self, k)[:self.size].copy() for k in self.FIELDS} | {
+            "pos": self.pos, "size": self.size, "skip": self.skip.copy(), "slots": self.slots,
+            "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["slots"] != self.slots or state["obs"].shape[1:] != self.obs.shape[1:]:
+            raise ValueError(f"replay checkpoint holds {state['slots']} slots of {state['obs'].shape[1:]}, "
+                             f"this run has {self.slots} of {self.obs.shape[1:]}")
+        for k in self.FIELDS:
+            getattr(self, k)[:state["size"]] = state[k]
+        self.pos, self.size, self.skip = state["pos"], state["size"], state["skip"].copy()
+        self.rng.bit_generator.state = state["rng"]
+
     def sampleable(self, length: int) -> bool:
         return self.size - self.skip.max() >= length
 
@@ -84,8 +101,7 @@ class SequenceReplayBuffer:
         offset = first + (self.rng.random(batch_size) * span).astype(np.int64)
         t = (oldest + offset[None, :] + np.arange(length)[:, None]) % self.slots  # [length, batch]
         e = env[None, :]
-        out = {k: getattr(self, k)[t, e] for k in
-               ("obs", "next_obs", "prev_action", "action", "reward", "terminated", "start")}
+        out = {k: getattr(self, k)[t, e] for k in self.FIELDS}
         return {k: torch.as_tensor(v, dtype=torch.float32, device=device) for k, v in out.items()}
 
 

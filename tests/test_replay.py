@@ -92,3 +92,14 @@ def test_several_envs_keep_separate_streams():
     b = rb.sample(64, 5)
     assert (b["obs"][..., 0] == b["obs"][0:1, :, 0]).all()  # one env per window
     assert (b["obs"][1:, :, 1] - b["obs"][:-1, :, 1] == 1).all()
+
+
+def test_state_dict_round_trip_continues_identically():
+    rb = SequenceReplayBuffer(20, 1, (3,), 1, seed=3)
+    g = fill(rb, [6, 6, 6, 6])
+    copy = SequenceReplayBuffer(20, 1, (3,), 1, seed=99)
+    copy.load_state_dict(rb.state_dict())
+    fill(rb, [5], g=g, first_episode=4)
+    fill(copy, [5], g=g, first_episode=4)
+    a, b = rb.sample(32, 3), copy.sample(32, 3)
+    assert all(torch.equal(a[k], b[k]) for k in a)
