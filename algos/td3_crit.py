@@ -115,7 +115,8 @@ class Args:
     self_weight: float | None = -1.0
     """W's diagonal w_ii starts at this value (None: keep the init's); see ppo_crit.py"""
     memory: bool = True
-    """--no-memory zeroes every core's state before each step (recurrence cut off)"""
+    """--no-memory zeroes every core's state before each step and drops the previous action
+    from the input (recurrence cut off)"""
     prev_action: bool = True
     """the cores also read the previous action (zero at an episode's start)"""
 
@@ -179,8 +180,12 @@ class Critic(nn.Module):
         return self.q(torch.cat([states, action], -1)).squeeze(-1)
 
 
+def reads_prev_action(args):
+    return args.prev_action and args.memory  # without memory, no history at all
+
+
 def core_input(obs, prev_action, args):
-    return torch.cat([obs, prev_action], -1) if args.prev_action else obs
+    return torch.cat([obs, prev_action], -1) if reads_prev_action(args) else obs
 
 
 def log_diagnostics(writer, actor, args, step, x, starts):
@@ -231,7 +236,7 @@ def train(args: Args):
         raise ValueError(f"{args.env_id}: TD3 here takes vector observations, got shape {obs_shape}")
     act_space = envs.unwrapped.single_action_space  # the env's bounds (ClipAction's space is unbounded)
     act_dim = act_space.shape[0]
-    in_dim = obs_shape[0] + (act_dim if args.prev_action else 0)
+    in_dim = obs_shape[0] + (act_dim if reads_prev_action(args) else 0)
 
     actor = Actor(in_dim, act_space, args).to(device)
     qf1, qf2 = Critic(in_dim, act_dim, args).to(device), Critic(in_dim, act_dim, args).to(device)
