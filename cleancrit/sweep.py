@@ -43,7 +43,6 @@ import subprocess
 import sys
 import tarfile
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -294,27 +293,28 @@ def newest_run_dir(runs_dir: str, key: str, since: int) -> str | None:
 
 
 class Progress:
-    """One status line, rewritten in place on a terminal, printed once per change elsewhere."""
+    """One status line, rewritten in place on a terminal, printed once per change elsewhere.
+    Runs submitted and not yet reported are running up to the backend's capacity (how many
+    runs fit at once), pending beyond it."""
 
-    def __init__(self, total: int, skipped: int):
-        self.total, self.done, self.skipped = total, skipped, skipped
-        self.running = self.failed = 0
-        self.lock = threading.Lock()
+    def __init__(self, total: int, skipped: int, capacity: int):
+        self.total, self.done, self.skipped, self.capacity = total, skipped, skipped, capacity
+        self.outstanding = self.failed = 0
         self.tty = sys.stdout.isatty()
         self.last = ""
 
     def update(self, message: str | None = None, **changes: int) -> None:
-        with self.lock:
-            for name, delta in changes.items():
-                setattr(self, name, getattr(self, name) + delta)
-            pending = self.total - self.done - self.running - self.failed
-            line = (f"sweep: done {self.done}/{self.total} ({self.skipped} already complete) | "
-                    f"running {self.running} | failed {self.failed} | pending {pending}")
-            if message:
-                print(("\r\033[K" if self.tty else "") + message, flush=True)
-            if line != self.last or message:
-                print(("\r\033[K" + line) if self.tty else line, end="" if self.tty else "\n", flush=True)
-                self.last = line
+        for name, delta in changes.items():
+            setattr(self, name, getattr(self, name) + delta)
+        running = min(self.outstanding, self.capacity)
+        pending = self.total - self.done - running - self.failed
+        line = (f"sweep: done {self.done}/{self.total} ({self.skipped} already complete) | "
+                f"running {running} | failed {self.failed} | pending {pending}")
+        if message:
+            print(("\r\033[K" if self.tty else "") + message, flush=True)
+        if line != self.last or message:
+            print(("\r\033[K" + line) if self.tty else line, end="" if self.tty else "\n", flush=True)
+            self.last = line
 
     def close(self) -> None:
         if self.tty:
@@ -324,16 +324,12 @@ class Progress:
 class LocalBackend:
     """At most `workers` runs at a time, each a subprocess started from a thread of a pool."""
 
-    def __init__(self, workers: int, progress: Progress):
+    def __init__(self, workers: int):
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=workers)
-        self.progress = progress
-
-    def _run(self, job: Job) -> Result:
-        self.progress.update(running=+1)  # the main loop takes it off with the result
-        return execute_run(job)
+        self.capacity = workers
 
     def submit(self, job: Job):
-        return self.pool.submit(self._run, job)
+        return self.pool.submit(execute_run, job)
 
     def wait(self, handles):
         finished, _ = concurrent.futures.wait(handles, return_when=concurrent.futures.FIRST_COMPLETED)
@@ -352,7 +348,7 @@ class LocalBackend:
 class RayBackend:
     """One Ray task per run with its CPU/GPU request; Ray schedules, ray.wait reports."""
 
-    def __init__(self, args: Args, workers: int, threads: int, progress: Progress):
+    def __init__(self, args: Args, workers: int, threads: int):
         import ray  # optional dependency: pip install -e ".[ray]"
 
         self.ray = ray
@@ -365,11 +361,12 @@ class RayBackend:
                          include_dashboard=False, log_to_driver=False)
         self.task = ray.remote(execute_run).options(num_cpus=threads, num_gpus=args.num_gpus,
                                                     max_retries=0)  # retries are the sweep's
-        self.progress = progress
+        resources = ray.cluster_resources()  # for the progress line: runs that fit at once
+        self.capacity = int(resources.get("CPU", threads) // threads)
+        if args.num_gpus:
+            self.capacity = min(self.capacity, int(resources.get("GPU", 0) // args.num_gpus))
 
     def submit(self, job: Job):
-        # Ray queues tasks waiting for resources; "running" counts those too.
-        self.progress.update(running=+1)
         return self.task.remote(job)
 
     def wait(self, handles):
@@ -455,12 +452,12 @@ def run_sweep(args: Args) -> int:
     runs_dir.mkdir(parents=True, exist_ok=True)
     log_dir.mkdir(parents=True, exist_ok=True)
 
-    progress = Progress(len(specs), complete)
-    backend = RayBackend(args, workers, threads, progress) if args.backend == "ray" else LocalBackend(workers, progress)
+    backend = RayBackend(args, workers, threads) if args.backend == "ray" else LocalBackend(workers)
+    progress = Progress(len(specs), complete, max(1, backend.capacity))
     failures: dict[RunSpec, tuple[Job, Result]] = {}
     try:
         handles = {backend.submit(job): job for job in jobs}
-        progress.update()
+        progress.update(outstanding=len(handles))
         while handles:
             for handle, result in backend.wait(handles):
                 job = handles.pop(handle)
@@ -475,7 +472,7 @@ def run_sweep(args: Args) -> int:
                     os.path.isfile(os.path.join(result.run_dir, "done.json"))
                 name = os.path.basename(result.run_dir) if result.run_dir else job.spec.key
                 if finished:
-                    progress.update(f"finished {name}", done=+1, running=-1)
+                    progress.update(f"finished {name}", done=+1, outstanding=-1)
                 elif job.attempt <= args.retries:
                     # continue from the failed attempt's checkpoint when there is one (a stopped
                     # or killed run), else start afresh
@@ -483,13 +480,12 @@ def run_sweep(args: Args) -> int:
                         else None
                     retry = dataclasses.replace(job, attempt=job.attempt + 1, resume_dir=resume_dir)
                     progress.update(f"failed {name} (exit {result.returncode}), attempt {retry.attempt} "
-                                    f"of {args.retries + 1} follows; log {job.log_stem}.stderr.log",
-                                    running=-1)
+                                    f"of {args.retries + 1} follows; log {job.log_stem}.stderr.log")
                     handles[backend.submit(retry)] = retry
                 else:
                     failures[job.spec] = (job, result)
                     progress.update(f"failed {name} (exit {result.returncode}) after {job.attempt} attempts",
-                                    failed=+1, running=-1)
+                                    failed=+1, outstanding=-1)
     except KeyboardInterrupt:
         progress.close()
         print("sweep: interrupted; runs in flight were stopped (finished ones are kept and skipped next time)")
