@@ -471,8 +471,8 @@ def train(args: Args, resume: dict | None = None):
                 actions[step] = action
                 obs_np, reward, term, trunc, infos = envs.step(action.cpu().numpy())
                 reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
-                if trunc.any():  # bootstrap time-limit ends from the true last observation
-                    idx = np.flatnonzero(trunc & ~term)
+                idx = np.flatnonzero(trunc & ~term)  # time-limit ends (not true terminations)
+                if len(idx):  # bootstrap them from the true last observation
                     final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
                                          device=device)
                     with torch.no_grad():

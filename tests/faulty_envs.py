@@ -11,8 +11,9 @@ class NanObsEnv(gym.Env):
     observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
     action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 
-    def __init__(self, nan_after: int = 300, what: str = "obs"):
+    def __init__(self, nan_after: int = 300, what: str = "obs", terminate_at_limit: bool = False):
         self.nan_after, self.what, self.t = nan_after, what, 0
+        self.terminate_at_limit = terminate_at_limit  # terminated and truncated on the same step
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -27,9 +28,11 @@ class NanObsEnv(gym.Env):
                 reward = float("nan")
             else:
                 obs[:] = np.nan
-        return obs, reward, False, self.t % 50 == 0, {}
+        limit = self.t % 50 == 0
+        return obs, reward, limit and self.terminate_at_limit, limit, {}
 
 
 gym.register("NanObs-v0", entry_point=NanObsEnv)
 gym.register("NanReward-v0", entry_point=NanObsEnv, kwargs={"what": "reward"})
 gym.register("SyncTrunc-v0", entry_point=NanObsEnv, kwargs={"nan_after": 10**9})
+gym.register("TermAndTrunc-v0", entry_point=NanObsEnv, kwargs={"nan_after": 10**9, "terminate_at_limit": True})

@@ -133,7 +133,9 @@ def test_nan_observation_stops_cleanly_and_keeps_model(tmp_path):
     assert all(torch.isfinite(w).all() for w in weights.values())
 
 
-def test_all_envs_truncating_on_the_same_step(tmp_path):
-    """Every env hits its time limit together (an object array of equal-shaped final_obs)."""
-    res = run_with_tests_on_path([*TINY, "--env-id", "tests.faulty_envs:SyncTrunc-v0"], tmp_path)
+@pytest.mark.parametrize("env_id", ["SyncTrunc-v0", "TermAndTrunc-v0"])
+def test_all_envs_truncating_on_the_same_step(tmp_path, env_id):
+    """Every env hits its time limit together (an object array of equal-shaped final_obs), also
+    while terminating on that step (nothing to bootstrap)."""
+    res = run_with_tests_on_path([*TINY, "--env-id", f"tests.faulty_envs:{env_id}"], tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
