@@ -3,12 +3,24 @@
     python algos/sac_crit.py --crit                  # motif + criticality regularizer on the actor
     python algos/sac_crit.py                         # vanilla: same nets, same crit/ diagnostics
     python algos/sac_crit.py --env-id cleancrit/HalfCheetah-P-v5 --no-memory   # recurrence cut off
+    python algos/sac_crit.py --resume runs/<run_name>  # continue a stopped run from its checkpoint
 
 The actor and each of the twin critics own a recurrent core (crit_core.ResidualRNN) reading the
 observation and the previous action; only the actor's core is regularized. Training samples
 windows of ``burn_in + seq_len`` steps from a sequence replay buffer (cleancrit/replay.py: states
 recomputed from zero with a masked burn-in, resets at episode starts); a tanh-squashed Gaussian
 policy, clipped double Q and automatic entropy tuning as in Haarnoja et al. (2018).
+
+Checkpoints (cleancrit/checkpoint.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
+env steps (default 10,000) and at the end, taken at a step boundary (after the step's learning
+update), with the networks (target networks included), the optimisers, the entropy coefficient,
+the replay buffer (its filled part), the RNG states (the replay buffer's and the warm-up
+generator's included) and the counters. SIGTERM/SIGINT stop at the next step boundary with a
+checkpoint (exit code 143/130). --resume re-creates and resets the envs, so episodes in flight
+restart: the actor's state, the previous action and the start flags are re-initialised (the
+replay stream goes on with an episode start); the same TensorBoard series continues.
+``load_policy`` is the contract of ``python -m cleancrit.evaluate`` (the actor's deterministic
+action).
 """
 
 from __future__ import annotations
@@ -30,9 +42,11 @@ import numpy as np
 import torch
 import torch.nn as nn
 import tyro
-from torch.utils.tensorboard import SummaryWriter
 
 import crit_core
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, env_state, kept, parse_cli,
+                                  rng_state, save_checkpoint, set_env_state, set_rng_state,
+                                  summary_writer, write_done)
 from cleancrit.envs import make_vector_env
 from cleancrit.plots import motif_scatter_figure
 from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
@@ -55,6 +69,13 @@ class Args:
     """record videos of the first env to runs/<run_name>/videos"""
     save_model: bool = True
     """save model.pt (weights and config) under runs/<run_name>"""
+    checkpoint_every: int = 10_000
+    """write runs/<run_name>/checkpoint.pt every this many env steps (0: only at the end and on
+    SIGTERM/SIGINT), with the replay buffer; the one before is kept as checkpoint.prev.pt"""
+    resume: str | None = None
+    """continue runs/<run_name> from its checkpoint with its saved settings; of the other flags
+    only --total-timesteps (a larger one extends the run), --checkpoint-every, --log-every,
+    --diag-every, --threads, --cuda and --save-model may be given"""
 
     # Algorithm
     env_id: str = "InvertedPendulum-v5"
@@ -130,12 +151,30 @@ class Args:
     """env steps between full crit/ diagnostics (spectra, Lyapunov exponent)"""
 
 
+MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "log_every", "diag_every", "threads", "cuda",
+                        "save_model")
+
+
+def parse_args() -> tuple[Args, dict | None]:
+    """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
+    settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
+    return parse_cli(Args, "sac", MAY_CHANGE_ON_RESUME)
+
+
 def validate(args: Args) -> None:
     positive = ("total_timesteps", "policy_lr", "q_lr", "alpha", "num_envs", "buffer_size", "batch_size", "seq_len",
                 "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads")
-    for name in positive:
-        if getattr(args, name) <= 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    check_finite(args)
+    for name in positive + ("critic_hidden_size", "max_episode_steps"):
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
+    if args.hidden_size < 3:
+        raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
+    if args.checkpoint_every < 0:
+        raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+    if not 0.0 <= args.gamma <= 1.0:
+        raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
     for name in ("burn_in", "learning_starts"):
         if getattr(args, name) < 0:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
@@ -143,8 +182,6 @@ def validate(args: Args) -> None:
         raise ValueError(f"--tau must be in (0, 1], got {args.tau}")
     if args.buffer_size < args.num_envs * (args.burn_in + args.seq_len):
         raise ValueError(f"--buffer-size {args.buffer_size} cannot hold one window per env")
-    if args.critic_hidden_size is not None and args.critic_hidden_size <= 0:
-        raise ValueError(f"--critic-hidden-size must be > 0, got {args.critic_hidden_size}")
     for name in ("flicker_p", "sensor_dropout_p"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
@@ -225,11 +262,51 @@ def save(run_dir, nets, args, global_step):
     return path
 
 
-def train(args: Args):
+class Policy:
+    """The deterministic actor for cleancrit.evaluate. The state is (the actor core's hidden
+    state, the previous action): the core reads [obs, previous action] with --prev-action (and
+    memory); both are zeroed where an episode starts."""
+
+    def __init__(self, actor: Actor, args: Args):
+        self.actor, self.args = actor, args
+
+    def initial_state(self, num_envs: int):
+        return (torch.zeros(num_envs, self.actor.core.hidden_size), torch.zeros(num_envs, self.actor.scale.shape[0]))
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, state, starts: torch.Tensor):
+        h, prev_action = state
+        prev_action = prev_action * (1.0 - starts)[:, None]
+        reset = starts if self.args.memory else torch.ones_like(starts)
+        s, h = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
+        action = self.actor(s[0])[2]  # tanh of the mean
+        return action.numpy(), (h, action)
+
+
+def load_policy(checkpoint: dict, envs) -> Policy:
+    """cleancrit.evaluate's contract: the actor of a checkpoint (or model.pt), on the CPU."""
+    args = args_from_dict(Args, checkpoint["args"])
+    act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
+    in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
+    actor = Actor(in_dim, act_space, args)
+    actor.load_state_dict(checkpoint["models"]["actor"] if "models" in checkpoint else checkpoint["actor"])
+    return Policy(actor.eval(), args)
+
+
+def train(args: Args, resume: dict | None = None):
+    """Train a new run, or continue ``resume`` (a checkpoint from load_checkpoint) in its run
+    directory ``args.resume`` up to ``args.total_timesteps``."""
     variant = crit_core.variant_name(args.reg)
     exp_name = args.exp_name or f"sac_{variant}" + ("" if args.init == "default" else f"_{args.init}")
-    run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
-    run_dir = f"runs/{run_name}"
+    if resume:
+        run_name, run_dir = resume["run_name"], os.path.normpath(args.resume)
+        if resume["global_step"] >= args.total_timesteps:
+            print(f"{run_dir} is already at step {resume['global_step']} of {args.total_timesteps}; "
+                  f"nothing to do", flush=True)
+            return run_dir
+    else:
+        run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+        run_dir = f"runs/{run_name}"
 
     random.seed(args.seed)
     np.random.seed(args.seed)
@@ -261,31 +338,88 @@ def train(args: Args):
     alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
     rb = SequenceReplayBuffer(args.buffer_size, args.num_envs, obs_shape, act_dim, seed=args.seed)
     window = args.burn_in + args.seq_len
+    nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
+    optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
+    if resume:
+        set_env_state(envs, resume["env_state"])  # (no normalisation here: checks it is absent)
+        for name, net in nets.items():
+            net.load_state_dict(resume["models"][name])
+        for name, opt in optimizers.items():
+            opt.load_state_dict(resume["optimizers"][name])
+        with torch.no_grad():
+            log_alpha.copy_(resume["log_alpha"])
+        rb.load_state_dict(resume["replay"])  # its filled part and its sampling generator
 
     os.makedirs(run_dir, exist_ok=True)
-    writer = SummaryWriter(run_dir)
+    # on resume, points the previous process logged after its last checkpoint are purged
+    writer = summary_writer(run_dir, resume_step=resume["global_step"] if resume else None)
     config = dataclasses.asdict(args) | {"algo": "sac", "variant": variant, "run_name": run_name}
-    writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
-                    "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    if not resume:
+        writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
+                        "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    elif os.path.exists(f"{run_dir}/done.json"):  # an extended run is not done any more
+        os.remove(f"{run_dir}/done.json")
     with open(f"{run_dir}/config.json", "w") as f:
         json.dump(config, f, indent=2)
     print(f"run {run_name}: {variant}, N={args.hidden_size}, {args.total_timesteps} steps, "
           f"device {device}; tensorboard --logdir runs", flush=True)
+    if resume:
+        print(f"resuming from {resume['path']} at step {resume['global_step']} ({resume['num_updates']} "
+              f"updates); the envs restart their episodes", flush=True)
 
+    # counters (restored on resume)
     E = args.num_envs
+    global_step = resume["global_step"] if resume else 0
+    num_updates = resume["num_updates"] if resume else 0
+    next_log, next_diag = (resume["next_log"], resume["next_diag"]) if resume else (args.log_every, 0)
+    reg_stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
+    recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
+    wall_before = resume["wall_time_s"] if resume else 0.0  # training time of earlier sessions
+    # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
+    # actor's state, the previous action and the start flags are re-initialised.
     warmup_rng = np.random.default_rng(args.seed)
-    obs, _ = envs.reset(seed=args.seed)
+    obs, _ = envs.reset(seed=args.seed + global_step)
     h = torch.zeros(E, args.hidden_size, device=device)
     prev_action = np.zeros((E, act_dim), dtype=np.float32)
     start = np.ones(E, dtype=bool)  # the next step begins an episode
-    recent_returns = deque(maxlen=20)
-    global_step, num_updates, start_time, learn_start = 0, 0, time.time(), None
-    reg_stats, diag = None, {}
-    next_log, next_diag = args.log_every, 0
-    log_scatter(writer, actor, args, 0, "before")
+    if resume:
+        warmup_rng.bit_generator.state = resume["warmup_rng"]
+        set_rng_state(resume["rng"])  # last: building the nets and envs drew from the RNGs
+    else:
+        log_scatter(writer, actor, args, 0, "before")
+    start_time, session_start_step = time.time(), global_step
+    # charts/SPS_learning counts from this session's start, or from its first update
+    learn_start = (start_time, global_step) if resume and resume["learn_start"] is not None else None
+    last_checkpoint = resume["global_step"] if resume else None
+    every = args.checkpoint_every
+    next_checkpoint = (global_step // every + 1) * every if every else None
+    last_window, diag_step = None, None  # the latest learning window, for the final diagnostics
 
+    def checkpoint():
+        """Everything the loop needs to continue from this step boundary, to checkpoint.pt."""
+        save_checkpoint(run_dir, {
+            "algo": "sac", "args": dataclasses.asdict(args), "run_name": run_name,
+            "global_step": global_step, "num_updates": num_updates, "next_log": next_log,
+            "next_diag": next_diag, "learn_start": None if learn_start is None else learn_start[1],
+            "models": {name: net.state_dict() for name, net in nets.items()},
+            "log_alpha": log_alpha.detach().clone(),
+            "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
+            "replay": rb.state_dict(), "warmup_rng": warmup_rng.bit_generator.state,
+            "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(recent_returns),
+            "diag": diag, "reg_stats": reg_stats, "wall_time_s": wall_before + time.time() - start_time},
+            writer=writer)
+        return global_step
+
+    stop = StopFlag("step").install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally
+    completed = False
     try:
         while global_step < args.total_timesteps:
+            # A step boundary: the previous env step and its learning update are complete.
+            if stop.requested or (every and global_step >= next_checkpoint):
+                last_checkpoint = checkpoint()
+                next_checkpoint = (global_step // every + 1) * every if every else None
+                if stop.requested:  # says how to resume; exit 128 + signal
+                    stop.exit(sys.argv[0], run_dir, global_step)
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
                 x = core_input(torch.as_tensor(obs, dtype=torch.float32, device=device),
@@ -304,6 +438,9 @@ def train(args: Args):
             real_next_obs = next_obs.copy()  # SAME_STEP autoreset: a done's next_obs is the reset one
             for i in np.flatnonzero(ended):
                 real_next_obs[i] = infos["final_obs"][i]
+            if not (np.isfinite(reward).all() and np.isfinite(real_next_obs).all()):  # keep it out of the replay
+                what = "the reward" if not np.isfinite(reward).all() else "the observation"
+                raise FloatingPointError(f"{what} went non-finite at step {global_step}")
             rb.add(obs, prev_action, action, reward, real_next_obs, term, start)
             if "_episode" in infos:
                 for i in np.flatnonzero(infos["_episode"]):
@@ -321,6 +458,7 @@ def train(args: Args):
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
+            last_window = (x, starts)
             alpha = log_alpha.exp().item()
             actor_update = (num_updates + 1) % args.policy_frequency == 0
             # One actor unroll serves both the policy loss (with gradient) and, detached, the
@@ -375,7 +513,7 @@ def train(args: Args):
 
             if global_step >= next_diag:
                 next_diag = (global_step // args.diag_every + 1) * args.diag_every
-                diag = log_diagnostics(writer, actor, args, global_step, x, starts)
+                diag, diag_step = log_diagnostics(writer, actor, args, global_step, x, starts), global_step
             if global_step >= next_log and num_updates >= args.policy_frequency:
                 next_log = (global_step // args.log_every + 1) * args.log_every
                 writer.add_scalar("losses/qf1_values", (q1 * mask).sum().item() / mask.sum().item(), global_step)
@@ -392,7 +530,7 @@ def train(args: Args):
                     writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
                     for k, m in enumerate(crit_core.MOTIF_IDS):
                         writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
-                sps = int(global_step / (time.time() - start_time))
+                sps = int((global_step - session_start_step) / (time.time() - start_time))
                 writer.add_scalar("charts/SPS", sps, global_step)
                 if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
                     writer.add_scalar("charts/SPS_learning", (global_step - learn_start[1]) /
@@ -401,30 +539,35 @@ def train(args: Args):
                 props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
                 print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
                       f"p4..p10 {props} | rho(I+dtW) {diag.get('rho_I_plus_dtW', float('nan')):.3f}", flush=True)
-        if num_updates:
-            log_diagnostics(writer, actor, args, global_step, x, starts)
-        with open(f"{run_dir}/done.json", "w") as f:  # marks a run that finished (sweeps skip it)
-            json.dump({"global_step": global_step, "wall_time_s": time.time() - start_time,
-                       "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
-    finally:  # whatever happened, what was trained so far stays on disk
-        if args.save_model:
-            nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
-            print(f"saved {save(run_dir, nets, args, global_step)}", flush=True)
+        if last_window is not None and diag_step != global_step:  # the final diagnostics
+            diag = log_diagnostics(writer, actor, args, global_step, *last_window)
         log_scatter(writer, actor, args, global_step, "after")
+        last_checkpoint = checkpoint()
+        completed = True
+    except FloatingPointError as e:  # nothing non-finite was checkpointed
+        raise FloatingPointError(f"{e}; stopped, {kept(run_dir, last_checkpoint)}") from None
+    except KeyboardInterrupt:  # a second SIGINT/SIGTERM: stop at once
+        stop.interrupted(sys.argv[0], run_dir, global_step, last_checkpoint)
+    finally:  # whatever happened, what was trained so far stays on disk
+        stop.restore()
+        if args.save_model:
+            print(f"saved {save(run_dir, nets, args, global_step)}", flush=True)
+        if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
+            write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
         writer.close()
         envs.close()
     return run_dir
 
 
 def main():
-    args = tyro.cli(Args)
     try:
+        args, resume = parse_args()
         validate(args)
-        train(args)
+        train(args, resume)
     except (ValueError, FloatingPointError) as e:
         sys.exit(f"sac_crit.py: error: {e}")
     except KeyboardInterrupt:
-        sys.exit("sac_crit.py: interrupted; the model trained so far is saved in the run directory")
+        sys.exit("sac_crit.py: interrupted before training started")
 
 
 if __name__ == "__main__":

@@ -3,12 +3,20 @@
     python algos/vpg_crit.py --crit                  # motif + criticality regularizer
     python algos/vpg_crit.py                         # vanilla: same net, same crit/ diagnostics
     python algos/vpg_crit.py --preset paper --crit   # the paper's settings (gamma 0.98)
+    python algos/vpg_crit.py --resume runs/<run_name> # continue a stopped run from its checkpoint
 
 REINFORCE with a learned value baseline and GAE advantages, as Spinning Up's VPG: one policy
 gradient step per rollout on the whole batch, then several value-regression epochs. Actor and
 critic each own a recurrent core (crit_core.ResidualRNN); only the actor's core is regularized.
 Training is truncated backprop through time over chunks of ``seq_len`` steps, starting from the
 hidden states stored during the rollout and zeroing the state wherever an episode starts.
+
+Checkpoints (cleancrit/checkpoint.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
+updates and at the end, with the networks, both optimisers, normalisation statistics, RNG states
+and counters. SIGTERM/SIGINT stop at the next update boundary with a checkpoint (exit code
+143/130); --resume re-creates and resets the envs (in-flight episodes restart: hidden states
+zeroed, start flags set) and continues the same TensorBoard series. ``load_policy`` is the
+contract of ``python -m cleancrit.evaluate``.
 """
 
 from __future__ import annotations
@@ -29,9 +37,11 @@ import torch
 import torch.nn as nn
 import tyro
 from torch.distributions import Categorical, Normal
-from torch.utils.tensorboard import SummaryWriter
 
 import crit_core
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, env_state, kept, parse_cli,
+                                  rng_state, save_checkpoint, set_env_state, set_rng_state,
+                                  summary_writer, write_done)
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import motif_scatter_figure
 
@@ -53,9 +63,17 @@ class Args:
     """record videos of the first env to runs/<run_name>/videos"""
     save_model: bool = True
     """save model.pt (weights, config, observation statistics) under runs/<run_name>"""
-    preset: Literal["default", "paper"] = "default"
-    """'paper' applies the paper's settings (Section 5.1: lr 3e-5, 2048-step rollout from one
-    env, episode limit 10,000; VPG: gamma 0.98); flags given on the command line still override it"""
+    checkpoint_every: int = 10
+    """write runs/<run_name>/checkpoint.pt every this many updates (0: only at the end and on
+    SIGTERM/SIGINT); the one before is kept as checkpoint.prev.pt"""
+    resume: str | None = None
+    """continue runs/<run_name> from its checkpoint with its saved settings; of the other flags
+    only --total-timesteps (a larger one extends the run; the lr annealing then follows the new
+    total), --checkpoint-every, --diag-every, --threads, --cuda and --save-model may be given"""
+    preset: str = "default"
+    """'default' or 'paper': the paper's settings (Section 5.1: lr 3e-5, 2048-step rollout from
+    one env, episode limit 10,000; VPG: gamma 0.98); flags given on the command line still
+    override it"""
 
     # Algorithm
     env_id: str = "InvertedPendulum-v5"
@@ -125,32 +143,40 @@ class Args:
     """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
 
 
+MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "diag_every", "threads", "cuda", "save_model")
 PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, gamma=0.98,
                          max_episode_steps=10_000)}
 
 
-def parse_args() -> Args:
-    args = tyro.cli(Args)
-    if args.preset != "default":  # re-parse so that explicit flags override the preset
-        args = tyro.cli(Args, default=dataclasses.replace(Args(preset=args.preset), **PRESETS[args.preset]))
-    return args
+def parse_args() -> tuple[Args, dict | None]:
+    """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
+    settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
+    return parse_cli(Args, "vpg", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
+    check_finite(args)
     positive = ("total_timesteps", "learning_rate", "vf_learning_rate", "num_envs", "num_steps", "seq_len",
-                "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads")
+                "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads",
+                "max_grad_norm", "critic_hidden_size", "max_episode_steps")
     for name in positive:
-        if getattr(args, name) <= 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
+    if args.hidden_size < 3:
+        raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
+    if args.checkpoint_every < 0:
+        raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+    for name in ("gamma", "gae_lambda"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} must be in [0, 1], got {getattr(args, name)}")
     if args.num_steps % args.seq_len:
         raise ValueError(f"--seq-len {args.seq_len} must divide --num-steps {args.num_steps}")
     num_seqs = args.num_envs * args.num_steps // args.seq_len
     if args.num_minibatches > num_seqs:
         raise ValueError(f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
                          f"of length {args.seq_len} in a rollout")
-    if args.critic_hidden_size is not None and args.critic_hidden_size <= 0:
-        raise ValueError(f"--critic-hidden-size must be > 0, got {args.critic_hidden_size}")
     for name in ("flicker_p", "sensor_dropout_p"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
@@ -273,13 +299,48 @@ def save(run_dir, agent, args, envs, global_step):
     return path
 
 
-def train(args: Args):
+class Policy:
+    """The deterministic actor for cleancrit.evaluate: the mean action (Box) or the argmax
+    (Discrete); the state is the actor core's hidden state."""
+
+    def __init__(self, agent: Agent, args: Args):
+        self.agent, self.memory = agent, args.memory
+
+    def initial_state(self, num_envs: int) -> torch.Tensor:
+        return torch.zeros(num_envs, self.agent.actor_core.hidden_size)
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, state: torch.Tensor, starts: torch.Tensor):
+        starts = starts if self.memory else torch.ones_like(starts)
+        s_a, state = self.agent.features(self.agent.actor_core, self.agent.encoder(obs[None]), state, starts[None])
+        out = self.agent.actor_head(s_a[0])
+        return (out.argmax(-1) if self.agent.discrete else out).numpy(), state
+
+
+def load_policy(checkpoint: dict, envs) -> Policy:
+    """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
+    args = args_from_dict(Args, checkpoint["args"])
+    agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
+    agent.load_state_dict(checkpoint["model"])
+    return Policy(agent.eval(), args)
+
+
+def train(args: Args, resume: dict | None = None):
+    """Train a new run, or continue ``resume`` (a checkpoint from load_checkpoint) in its run
+    directory ``args.resume`` up to ``args.total_timesteps``."""
     variant = crit_core.variant_name(args.reg)
     exp_name = args.exp_name or f"vpg_{variant}" + ("" if args.init == "default" else f"_{args.init}")
-    run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
-    run_dir = f"runs/{run_name}"
+    if resume:
+        run_name, run_dir = resume["run_name"], os.path.normpath(args.resume)
+    else:
+        run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
+        run_dir = f"runs/{run_name}"
     batch_size = args.num_envs * args.num_steps
     num_updates = max(1, args.total_timesteps // batch_size)
+    if resume and resume["update"] >= num_updates:
+        print(f"{run_dir} is already at step {resume['global_step']} (update {resume['update']} of "
+              f"{num_updates}); nothing to do", flush=True)
+        return run_dir
 
     random.seed(args.seed)
     np.random.seed(args.seed)
@@ -300,16 +361,30 @@ def train(args: Args):
     pi_params = [p for p in agent.parameters() if p.requires_grad and all(p is not q for q in vf_params)]
     pi_optimizer = torch.optim.Adam(pi_params, lr=args.learning_rate, eps=1e-5)
     vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5)
+    optimizers = {"pi": pi_optimizer, "vf": vf_optimizer}
+
+    if resume:  # before the envs' first reset, which normalises with these statistics
+        set_env_state(envs, resume["env_state"])
+        agent.load_state_dict(resume["model"])
+        for name, opt in optimizers.items():
+            opt.load_state_dict(resume["optimizers"][name])
 
     os.makedirs(run_dir, exist_ok=True)
-    writer = SummaryWriter(run_dir)
+    # on resume, points the previous process logged after its last checkpoint are purged
+    writer = summary_writer(run_dir, resume_step=resume["global_step"] if resume else None)
     config = dataclasses.asdict(args) | {"algo": "vpg", "variant": variant, "run_name": run_name}
-    writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
-                    "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    if not resume:
+        writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
+                        "\n".join(f"|{k}|{v}|" for k, v in config.items()))
+    elif os.path.exists(f"{run_dir}/done.json"):  # an extended run is not done any more
+        os.remove(f"{run_dir}/done.json")
     with open(f"{run_dir}/config.json", "w") as f:
         json.dump(config, f, indent=2)
     print(f"run {run_name}: {variant}, N={args.hidden_size}, {num_updates} updates of {batch_size} "
           f"steps, device {device}; tensorboard --logdir runs", flush=True)
+    if resume:
+        print(f"resuming from {resume['path']} at step {resume['global_step']} (update "
+              f"{resume['update']}); the envs restart their episodes", flush=True)
 
     # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
@@ -321,17 +396,39 @@ def train(args: Args):
     Nc = agent.critic_core.hidden_size
     h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, Nc), device=device)
 
-    global_step, start_time = 0, time.time()
-    recent_returns = deque(maxlen=20)
-    next_obs = torch.tensor(envs.reset(seed=args.seed)[0], device=device, dtype=torch.float32)
+    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at,
+    # and its episodes restart: zero hidden states, every env at an episode start
+    global_step = resume["global_step"] if resume else 0
+    first_update = resume["update"] + 1 if resume else 1
+    recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
+    wall_before = resume["wall_time_s"] if resume else 0.0  # training time of earlier sessions
+    next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
     reg_stats = None
-    log_scatter(writer, agent, args, 0, "before")
-    log_diagnostics(writer, agent, args, 0)
+    if resume:
+        diag = resume["diag"]
+        set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
+    else:
+        log_scatter(writer, agent, args, 0, "before")
+        diag = log_diagnostics(writer, agent, args, 0)
+    start_time, session_start_step = time.time(), global_step
+    last_checkpoint = resume["global_step"] if resume else None
 
+    def checkpoint(update):
+        """Everything the loop needs to continue after ``update``, atomically to checkpoint.pt."""
+        save_checkpoint(run_dir, {
+            "algo": "vpg", "args": dataclasses.asdict(args), "run_name": run_name,
+            "global_step": global_step, "update": update, "model": agent.state_dict(),
+            "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
+            "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(recent_returns),
+            "diag": diag, "wall_time_s": wall_before + time.time() - start_time}, writer=writer)
+        return global_step
+
+    stop = StopFlag().install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally
+    completed = False
     try:
-        for update in range(1, num_updates + 1):
+        for update in range(first_update, num_updates + 1):
             if args.anneal_lr:
                 frac = 1.0 - (update - 1.0) / num_updates
                 pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
@@ -353,8 +450,8 @@ def train(args: Args):
                 actions[step] = action
                 obs_np, reward, term, trunc, infos = envs.step(action.cpu().numpy())
                 reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
-                if trunc.any():  # bootstrap time-limit ends from the true last observation
-                    idx = np.flatnonzero(trunc & ~term)
+                idx = np.flatnonzero(trunc & ~term)  # time-limit ends (not true terminations)
+                if len(idx):  # bootstrap them from the true last observation
                     final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
                                          device=device)
                     with torch.no_grad():
@@ -455,33 +552,43 @@ def train(args: Args):
                 writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
                 for k, m in enumerate(crit_core.MOTIF_IDS):
                     writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
-            sps = int(global_step / (time.time() - start_time))
+            sps = int((global_step - session_start_step) / (time.time() - start_time))
             writer.add_scalar("charts/SPS", sps, global_step)
             ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
             print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
                   f"p4..p10 {diag['p4']:.3f} {diag['p5']:.3f} {diag['p9']:.3f} {diag['p10']:.3f} | "
                   f"rho(I+dtW) {diag['rho_I_plus_dtW']:.3f}", flush=True)
-        with open(f"{run_dir}/done.json", "w") as f:  # marks a run that finished (sweeps skip it)
-            json.dump({"global_step": global_step, "wall_time_s": time.time() - start_time,
-                       "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
+            if stop.requested or update == num_updates or \
+                    (args.checkpoint_every and update % args.checkpoint_every == 0):
+                last_checkpoint = checkpoint(update)
+            if stop.requested and update < num_updates:  # says how to resume; exit 128 + signal
+                stop.exit(sys.argv[0], run_dir, global_step)
+        log_scatter(writer, agent, args, global_step, "after")
+        completed = True
+    except FloatingPointError as e:  # nothing non-finite was checkpointed
+        raise FloatingPointError(f"{e}; stopped, {kept(run_dir, last_checkpoint)}") from None
+    except KeyboardInterrupt:  # a second SIGINT/SIGTERM: stop at once
+        stop.interrupted(sys.argv[0], run_dir, global_step, last_checkpoint)
     finally:  # whatever happened, what was trained so far stays on disk
+        stop.restore()
         if args.save_model:
             print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
-        log_scatter(writer, agent, args, global_step, "after")
+        if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
+            write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
         writer.close()
         envs.close()
     return run_dir
 
 
 def main():
-    args = parse_args()
     try:
+        args, resume = parse_args()
         validate(args)
-        train(args)
+        train(args, resume)
     except (ValueError, FloatingPointError) as e:
         sys.exit(f"vpg_crit.py: error: {e}")
     except KeyboardInterrupt:
-        sys.exit("vpg_crit.py: interrupted; the model trained so far is saved in the run directory")
+        sys.exit("vpg_crit.py: interrupted before training started")
 
 
 if __name__ == "__main__":

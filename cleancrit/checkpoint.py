@@ -45,15 +45,26 @@ Integration recipe for an algorithm ``algos/<algo>_crit.py``:
    The writer's purge step drops every point a killed process logged after its last
    checkpoint (TensorBoard's ``EventAccumulator`` and the UI apply it), so each series is
    unbroken and has no duplicate steps.
+
+``parse_cli`` does step 1 (and ``--preset``) in one call; ``kept``, ``StopFlag.interrupted`` and
+``write_done`` are the messages and the done marker of step 3. Off-policy scripts (DDPG, TD3,
+SAC) count ``checkpoint_every`` in env steps and checkpoint at a step boundary (the top of the
+loop: the previous env step and its learning step are complete); they also save the replay
+buffer (``SequenceReplayBuffer.state_dict``: the filled part and its sampling generator), their
+own ``np.random.Generator`` states (``rng.bit_generator.state``), target networks and counters.
+On resume each env restarts its episode, so the recurrent state, the previous action and the
+start flags are re-initialised (start = 1): the replay stream continues with an episode start.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import random
 import signal
 import sys
+import time
 from typing import Iterable
 
 import numpy as np
@@ -89,7 +100,7 @@ def save_checkpoint(run_dir: str, state: dict, writer=None, check_finite: bool =
         writer.flush()
     path, prev, tmp = (os.path.join(run_dir, n) for n in (CHECKPOINT, PREVIOUS, CHECKPOINT + ".tmp"))
     with open(tmp, "wb") as f:
-        torch.save(state, f)
+        torch.save(state, f, pickle_protocol=4)  # 4: NumPy arrays as raw bytes (2 inflates them ~1.5x)
         f.flush()
         os.fsync(f.fileno())
     if os.path.exists(path):
@@ -179,6 +190,38 @@ def check_same_config(saved: dict, current: dict, may_change: Iterable[str] = ()
                          f"a resumed run keeps its settings (only {allowed} may change)")
 
 
+def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None = None):
+    """``tyro.cli(Args)`` with the recipe's ``--resume`` and, when ``presets`` is given,
+    ``--preset NAME`` (its values become the defaults, explicit flags still override them).
+    Returns ``(args, checkpoint)``, the checkpoint None for a new run; ValueError with one line
+    for an unknown preset, a missing/corrupt/other-algo run directory or a changed setting."""
+    import tyro  # only the scripts need it
+
+    args = tyro.cli(Args)
+    if args.resume:
+        ckpt = load_checkpoint(args.resume, algo=algo)
+        args = tyro.cli(Args, default=args_from_dict(Args, ckpt["args"] | {"resume": args.resume}))
+        check_same_config(ckpt["args"], dataclasses.asdict(args), may_change)
+        return args, ckpt
+    if presets is not None and args.preset != "default":
+        if args.preset not in presets:
+            raise ValueError(f"unknown --preset {args.preset!r} (choices: default, {', '.join(presets)})")
+        args = tyro.cli(Args, default=dataclasses.replace(Args(preset=args.preset), **presets[args.preset]))
+    return args, None
+
+
+def check_finite(args) -> None:
+    """ValueError naming the first float flag given as NaN or +-inf (nested dataclasses
+    included): a NaN slips through comparisons such as ``0 <= x <= 1`` in the other checks,
+    and an infinite rate or size cannot train."""
+    for f in dataclasses.fields(args):
+        value = getattr(args, f.name)
+        if dataclasses.is_dataclass(value):
+            check_finite(value)
+        elif isinstance(value, float) and not np.isfinite(value):
+            raise ValueError(f"--{f.name.replace('_', '-')} must be a finite number, got {value}")
+
+
 # --- RNG and environment state ------------------------------------------------------------
 
 def rng_state() -> dict:
@@ -240,29 +283,42 @@ def set_env_state(envs, state: dict) -> None:
 
 def summary_writer(run_dir: str, resume_step: int | None = None):
     """A SummaryWriter on ``run_dir``. When resuming from a checkpoint taken at step S, events
-    the previous process logged at steps > S (after its last checkpoint) are purged."""
+    the previous process logged at steps > S (after its last checkpoint) are purged.
+
+    TensorBoard reads a run's event files in name order and the purge applies to what it read
+    before, and a name is ``events.out.tfevents.<unix second>.<host>.<pid>...``: a resume in
+    the same second as the previous writer's start, from a process with a smaller pid, would
+    sort first and purge nothing. So a resuming writer waits (a second at most, in practice
+    only in tests) until its second is later than every existing event file's."""
     from torch.utils.tensorboard import SummaryWriter
 
+    if resume_step is not None and os.path.isdir(run_dir):
+        names = [n.split(".") for n in os.listdir(run_dir) if n.startswith("events.out.tfevents.")]
+        latest = max((int(p[3]) for p in names if p[3].isdigit()), default=None)
+        deadline = time.time() + 2.5  # a clock set back does not hang the resume
+        while latest is not None and int(time.time()) <= latest and time.time() < deadline:
+            time.sleep(0.05)
     return SummaryWriter(run_dir, purge_step=None if resume_step is None else resume_step + 1)
 
 
 class StopFlag:
     """``with StopFlag() as stop:`` (or ``stop = StopFlag().install()`` ... ``stop.restore()``
     in a ``finally``) turns SIGTERM and SIGINT into ``stop.requested`` (the signal's name),
-    for the loop to act on at its next update boundary; a second signal raises
-    KeyboardInterrupt at once. The previous handlers come back on exit."""
+    for the loop to act on at its next update boundary (``unit``: what the message calls it,
+    "step" for the off-policy scripts); a second signal raises KeyboardInterrupt at once. The
+    previous handlers come back on exit."""
 
     SIGNALS = (signal.SIGTERM, signal.SIGINT)
 
-    def __init__(self):
-        self.requested, self.signum, self._old = None, None, {}
+    def __init__(self, unit: str = "update"):
+        self.requested, self.signum, self._old, self.unit = None, None, {}, unit
 
     def _handle(self, signum, frame):
         if self.requested:  # second signal: stop now; the last checkpoint is intact
             raise KeyboardInterrupt
         self.requested, self.signum = signal.Signals(signum).name, signum
         # os.write, not print: a handler may interrupt a print to the same stream
-        os.write(2, f"{self.requested} received: stopping after this update (send it again to "
+        os.write(2, f"{self.requested} received: stopping after this {self.unit} (send it again to "
                     f"stop now)\n".encode())
 
     def install(self) -> "StopFlag":
@@ -290,3 +346,26 @@ class StopFlag:
         print(f"{script}: {self.requested}: checkpoint saved at step {step} in {run_dir}; "
               f"resume with: python {script} --resume {run_dir}", file=sys.stderr, flush=True)
         raise SystemExit(128 + self.signum)
+
+    def interrupted(self, script: str, run_dir: str, step: int, last_checkpoint: int | None):
+        """After a second signal (KeyboardInterrupt): say what is on disk; exit 128 + signal."""
+        print(f"{script}: interrupted at step {step}; {kept(run_dir, last_checkpoint)}"
+              + (f"; resume with: python {script} --resume {run_dir}" if last_checkpoint is not None else ""),
+              file=sys.stderr, flush=True)
+        raise SystemExit(128 + (self.signum or signal.SIGINT))
+
+
+def kept(run_dir: str, last_checkpoint: int | None) -> str:
+    """'runs/x keeps the checkpoint of step S' (or '... has no checkpoint yet'), for messages."""
+    if last_checkpoint is None:
+        return f"{run_dir} has no checkpoint yet"
+    return f"{run_dir} keeps the checkpoint of step {last_checkpoint}"
+
+
+def write_done(run_dir: str, global_step: int, wall_time_s: float, recent_returns) -> None:
+    """``done.json``: marks a run that completed (sweeps skip it). Write it only on success,
+    after the final checkpoint and model.pt."""
+    recent = list(recent_returns)
+    with open(os.path.join(run_dir, "done.json"), "w") as f:
+        json.dump({"global_step": global_step, "wall_time_s": wall_time_s,
+                   "recent_return": float(np.mean(recent)) if recent else None}, f)

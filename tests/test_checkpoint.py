@@ -101,7 +101,7 @@ def test_save_rotates_and_refuses_non_finite(tmp_path):
 def test_crash_mid_write_keeps_the_latest(tmp_path, monkeypatch):
     ck.save_checkpoint(str(tmp_path), {"global_step": 1})
 
-    def dies_halfway(obj, f):
+    def dies_halfway(obj, f, **kwargs):
         f.write(b"PK\x03\x04 half a zip")
         raise KeyboardInterrupt
 
