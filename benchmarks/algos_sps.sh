@@ -20,6 +20,8 @@ import glob
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 print("| algorithm | variant | SPS |\n|-|-|-|")
 for run in sorted(glob.glob("runs/InvertedPendulum-v5__sps_*")):
+    if run.split("__")[1].split("_")[1] not in ("vpg", "ddpg", "td3", "sac"):
+        continue  # other benchmarks' runs
     ea = EventAccumulator(run); ea.Reload()
     tag = "charts/SPS_learning" if "charts/SPS_learning" in ea.Tags()["scalars"] else "charts/SPS"
     name = run.split("__")[1]
