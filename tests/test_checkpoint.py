@@ -211,7 +211,8 @@ def _fake_run(path, algo="ppo", **args):
 @pytest.mark.parametrize("bad,message", [
     (["--learning-rate", "0"], "--learning-rate must be > 0, got 0.0"),
     (["--learning-rate", "-1e-3"], "--learning-rate must be > 0"),
-    (["--learning-rate", "nan"], "--learning-rate must be > 0, got nan"),
+    (["--learning-rate", "nan"], "--learning-rate must be a finite number, got nan"),
+    (["--ent-coef", "nan"], "--ent-coef must be a finite number, got nan"),
     (["--num-envs", "0"], "--num-envs must be > 0"),
     (["--num-steps", "-64"], "--num-steps must be > 0"),
     (["--hidden-size", "0"], "--hidden-size must be > 0"),
