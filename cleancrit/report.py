@@ -38,7 +38,6 @@ Definitions (also written into report.md):
 
 from __future__ import annotations
 
-import dataclasses
 import fnmatch
 import json
 import math
