@@ -348,6 +348,14 @@ def motif_scatter(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2,
 
 
 @torch.no_grad()
+def regularizer_scalars(stats: dict) -> dict[str, float]:
+    """The cheap statistics ``regularizer`` returns, as floats keyed by their ``crit/`` names:
+    motif_loss, criticality_loss, mean_violation, p4, p5, p9, p10."""
+    out = {k: stats[k].item() for k in ("motif_loss", "criticality_loss", "mean_violation")}
+    out.update({f"p{m}": stats["proportions"][k].item() for k, m in enumerate(MOTIF_IDS)})
+    return out
+
+
 def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str = "residual",
                 preact: torch.Tensor | None = None,
                 hidden: torch.Tensor | None = None) -> dict[str, float]:
@@ -356,13 +364,8 @@ def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str 
     recorded trajectories are given, the largest Lyapunov exponent, rho(J_t) on those states
     and the RMS hidden-state size. Costs a few eigendecompositions: call it at log time."""
     _, stats = regularizer(W, cfg)
-    out = {}
-    for k, m in enumerate(MOTIF_IDS):
-        out[f"p{m}"] = stats["proportions"][k].item()
-        out[f"num{m}"] = stats["counts"][k].item()
-    out.update(motif_loss=stats["motif_loss"].item(),
-               criticality_loss=stats["criticality_loss"].item(),
-               mean_violation=stats["mean_violation"].item())
+    out = regularizer_scalars(stats)
+    out.update({f"num{m}": stats["counts"][k].item() for k, m in enumerate(MOTIF_IDS)})
     out.update(spectrum_stats(W, dt))
     if preact is not None:
         out.update(lyapunov_exponent(W, preact, dt, cell))

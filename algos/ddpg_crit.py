@@ -440,6 +440,7 @@ def train(args: Args, resume: dict | None = None):
                 learn_start = (time.time(), global_step)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
+            weight = mask / mask.sum()  # each trusted step's share of a loss
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
             last_window = (x, starts)
             with torch.no_grad():
@@ -449,7 +450,7 @@ def train(args: Args, resume: dict | None = None):
                 target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * q_next
             s_q1 = unroll(qf1.core, x, starts, args.memory)
             q1 = qf1(s_q1, b["action"])
-            qf1_loss = ((q1 - target) ** 2 * mask).sum() / mask.sum()
+            qf1_loss = ((q1 - target) ** 2 * weight).sum()
             if not torch.isfinite(qf1_loss):
                 raise FloatingPointError(f"critic loss is {qf1_loss.item()} at step {global_step}")
             q_optimizer.zero_grad()
@@ -461,7 +462,7 @@ def train(args: Args, resume: dict | None = None):
             s_a = unroll(actor.core, x, starts, args.memory)
             # the critic's states from this update (detached): the actor's gradient flows
             # through the action only, as in feed-forward DDPG
-            actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * mask).sum() / mask.sum()
+            actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
             if not torch.isfinite(actor_loss):
                 raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
             actor_optimizer.zero_grad()
@@ -484,15 +485,12 @@ def train(args: Args, resume: dict | None = None):
                 diag, diag_step = log_diagnostics(writer, actor, args, global_step, x, starts), global_step
             if global_step >= next_log:
                 next_log = (global_step // args.log_every + 1) * args.log_every
-                writer.add_scalar("losses/qf1_values", (q1 * mask).sum().item() / mask.sum().item(), global_step)
+                writer.add_scalar("losses/qf1_values", (q1 * weight).sum().item(), global_step)
                 writer.add_scalar("losses/qf1_loss", qf1_loss.item(), global_step)
                 writer.add_scalar("losses/actor_loss", actor_loss.item(), global_step)
                 if reg_stats is not None:
-                    writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
-                    writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
-                    writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
-                    for k, m in enumerate(crit_core.MOTIF_IDS):
-                        writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+                    for k, v in crit_core.regularizer_scalars(reg_stats).items():
+                        writer.add_scalar(f"crit/{k}", v, global_step)
                 sps = int((global_step - session_start_step) / (time.time() - start_time))
                 writer.add_scalar("charts/SPS", sps, global_step)
                 if global_step > learn_start[1]:  # the rate while learning, without the random warm-up

@@ -588,11 +588,8 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
             if reg_stats is not None:
-                writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
-                writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
-                writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
-                for k, m in enumerate(crit_core.MOTIF_IDS):
-                    writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+                for k, v in crit_core.regularizer_scalars(reg_stats).items():
+                    writer.add_scalar(f"crit/{k}", v, global_step)
             sps = int((global_step - session_start_step) / (time.time() - start_time))
             writer.add_scalar("charts/SPS", sps, global_step)
             ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"

@@ -457,6 +457,7 @@ def train(args: Args, resume: dict | None = None):
                 learn_start = (time.time(), global_step)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
+            weight = mask / mask.sum()  # each trusted step's share of a loss
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
             last_window = (x, starts)
             alpha = log_alpha.exp().item()
@@ -472,8 +473,8 @@ def train(args: Args, resume: dict | None = None):
                 target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * (q_next - alpha * next_log_prob)
             s_q1, s_q2 = unroll(qf1.core, x, starts, args.memory), unroll(qf2.core, x, starts, args.memory)
             q1, q2 = qf1(s_q1, b["action"]), qf2(s_q2, b["action"])
-            qf1_loss = ((q1 - target) ** 2 * mask).sum() / mask.sum()
-            qf2_loss = ((q2 - target) ** 2 * mask).sum() / mask.sum()
+            qf1_loss = ((q1 - target) ** 2 * weight).sum()
+            qf2_loss = ((q2 - target) ** 2 * weight).sum()
             qf_loss = qf1_loss + qf2_loss
             if not torch.isfinite(qf_loss):
                 raise FloatingPointError(f"critic loss is {qf_loss.item()} at step {global_step}")
@@ -487,7 +488,7 @@ def train(args: Args, resume: dict | None = None):
                 # the critics' states from this update (detached): the actor's gradient flows
                 # through the action only, as in feed-forward SAC
                 min_q = torch.min(qf1(s_q1.detach(), pi), qf2(s_q2.detach(), pi))
-                actor_loss = ((alpha * log_prob - min_q) * mask).sum() / mask.sum()
+                actor_loss = ((alpha * log_prob - min_q) * weight).sum()
                 if not torch.isfinite(actor_loss):
                     raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
                 actor_optimizer.zero_grad()
@@ -502,7 +503,7 @@ def train(args: Args, resume: dict | None = None):
                     reg_loss.backward()
                 actor_optimizer.step()
                 if args.autotune:
-                    alpha_loss = (-log_alpha.exp() * ((log_prob.detach() + target_entropy) * mask)).sum() / mask.sum()
+                    alpha_loss = (-log_alpha.exp() * ((log_prob.detach() + target_entropy) * weight)).sum()
                     alpha_optimizer.zero_grad()
                     alpha_loss.backward()
                     alpha_optimizer.step()
@@ -516,7 +517,7 @@ def train(args: Args, resume: dict | None = None):
                 diag, diag_step = log_diagnostics(writer, actor, args, global_step, x, starts), global_step
             if global_step >= next_log and num_updates >= args.policy_frequency:
                 next_log = (global_step // args.log_every + 1) * args.log_every
-                writer.add_scalar("losses/qf1_values", (q1 * mask).sum().item() / mask.sum().item(), global_step)
+                writer.add_scalar("losses/qf1_values", (q1 * weight).sum().item(), global_step)
                 writer.add_scalar("losses/qf1_loss", qf1_loss.item(), global_step)
                 writer.add_scalar("losses/qf2_loss", qf2_loss.item(), global_step)
                 writer.add_scalar("losses/qf_loss", qf_loss.item() / 2.0, global_step)
@@ -525,11 +526,8 @@ def train(args: Args, resume: dict | None = None):
                 if args.autotune:
                     writer.add_scalar("losses/alpha_loss", alpha_loss.item(), global_step)
                 if reg_stats is not None:
-                    writer.add_scalar("crit/motif_loss", reg_stats["motif_loss"].item(), global_step)
-                    writer.add_scalar("crit/criticality_loss", reg_stats["criticality_loss"].item(), global_step)
-                    writer.add_scalar("crit/mean_violation", reg_stats["mean_violation"].item(), global_step)
-                    for k, m in enumerate(crit_core.MOTIF_IDS):
-                        writer.add_scalar(f"crit/p{m}", reg_stats["proportions"][k].item(), global_step)
+                    for k, v in crit_core.regularizer_scalars(reg_stats).items():
+                        writer.add_scalar(f"crit/{k}", v, global_step)
                 sps = int((global_step - session_start_step) / (time.time() - start_time))
                 writer.add_scalar("charts/SPS", sps, global_step)
                 if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
