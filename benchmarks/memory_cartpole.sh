@@ -2,13 +2,17 @@
 # Issue 3, criterion 1: memory matters on cleancrit/CartPoleNoVel-v1 (velocities zeroed):
 # recurrent PPO against the same script with the recurrence cut off (--no-memory), seeds 1-3,
 # 200k steps, two runs at a time with one thread each.
+# Both use 4 epochs per rollout and an entropy bonus of 0.01 (CleanRL's CartPole settings):
+# with the defaults (10 epochs, no bonus) the recurrent agent oscillated between 250 and 480
+# and seed 2 never held 475 (see benchmarks/README.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-200000}
 export OMP_NUM_THREADS=1
+flags="--update-epochs 4 --ent-coef 0.01 --threads 1"
 mkdir -p benchmarks/logs
 for seed in 1 2 3; do
   echo "--seed $seed --exp-name ppo_memory"
   echo "--seed $seed --exp-name ppo_no_memory --no-memory"
-done | xargs -P 2 -I ARGS bash -c "python algos/ppo_crit.py --env-id cleancrit/CartPoleNoVel-v1 --total-timesteps $steps ARGS > benchmarks/logs/cartpolenovel_\$(echo ARGS | tr ' ' '_').log 2>&1"
+done | xargs -P 2 -I ARGS bash -c "python algos/ppo_crit.py --env-id cleancrit/CartPoleNoVel-v1 --total-timesteps $steps $flags ARGS > benchmarks/logs/cartpolenovel_\$(echo ARGS | tr ' ' '_').log 2>&1"
 python benchmarks/summarize.py --pattern "runs/cleancrit-CartPoleNoVel-v1__*" --threshold 475
