@@ -38,9 +38,9 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, check_same_config, env_state,
-                                  load_checkpoint, rng_state, save_checkpoint, set_env_state,
-                                  set_rng_state, summary_writer)
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, env_state, kept, parse_cli,
+                                  rng_state, save_checkpoint, set_env_state, set_rng_state,
+                                  summary_writer, write_done)
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import motif_scatter_figure
 
@@ -162,17 +162,7 @@ PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, update_
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    args = tyro.cli(Args)
-    if args.resume:
-        ckpt = load_checkpoint(args.resume, algo="ppo")
-        args = tyro.cli(Args, default=args_from_dict(Args, ckpt["args"] | {"resume": args.resume}))
-        check_same_config(ckpt["args"], dataclasses.asdict(args), MAY_CHANGE_ON_RESUME)
-        return args, ckpt
-    if args.preset != "default":  # re-parse so that explicit flags override the preset
-        if args.preset not in PRESETS:
-            raise ValueError(f"unknown --preset {args.preset!r} (choices: default, {', '.join(PRESETS)})")
-        args = tyro.cli(Args, default=dataclasses.replace(Args(preset=args.preset), **PRESETS[args.preset]))
-    return args, None
+    return parse_cli(Args, "ppo", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
@@ -604,22 +594,15 @@ def train(args: Args, resume: dict | None = None):
         log_scatter(writer, agent, args, global_step, "after")
         completed = True
     except FloatingPointError as e:  # nothing non-finite was checkpointed
-        where = f"the checkpoint of step {last_checkpoint}" if last_checkpoint is not None else "no checkpoint yet"
-        raise FloatingPointError(f"{e}; stopped, {run_dir} keeps {where}") from None
+        raise FloatingPointError(f"{e}; stopped, {kept(run_dir, last_checkpoint)}") from None
     except KeyboardInterrupt:  # a second SIGINT/SIGTERM: stop at once
-        where = f"the checkpoint of step {last_checkpoint}" if last_checkpoint is not None else "no checkpoint yet"
-        print(f"{sys.argv[0]}: interrupted at step {global_step}; {run_dir} holds {where}"
-              + (f"; resume with: python {sys.argv[0]} --resume {run_dir}" if last_checkpoint is not None else ""),
-              file=sys.stderr, flush=True)
-        raise SystemExit(128 + (stop.signum or 2)) from None
+        stop.interrupted(sys.argv[0], run_dir, global_step, last_checkpoint)
     finally:  # whatever happened, what was trained so far stays on disk
         stop.restore()
         if args.save_model:
             print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
         if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
-            with open(f"{run_dir}/done.json", "w") as f:
-                json.dump({"global_step": global_step, "wall_time_s": wall_before + time.time() - start_time,
-                           "recent_return": float(np.mean(recent_returns)) if recent_returns else None}, f)
+            write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
         writer.close()
         envs.close()
     return run_dir
