@@ -44,8 +44,8 @@ import torch.nn as nn
 import tyro
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, env_state, kept, parse_cli,
-                                  rng_state, save_checkpoint, set_env_state, set_rng_state,
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, check_learning_rates, env_state,
+                                  kept, parse_cli, rng_state, save_checkpoint, set_env_state, set_rng_state,
                                   summary_writer, write_done)
 from cleancrit.envs import make_vector_env
 from cleancrit.plots import motif_scatter_figure
@@ -165,6 +165,7 @@ def validate(args: Args) -> None:
     positive = ("total_timesteps", "policy_lr", "q_lr", "alpha", "num_envs", "buffer_size", "batch_size", "seq_len",
                 "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads")
     check_finite(args)
+    check_learning_rates(args, "policy_lr", "q_lr")
     for name in positive + ("critic_hidden_size", "max_episode_steps"):
         value = getattr(args, name)
         if value is not None and not value > 0:

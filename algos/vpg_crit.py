@@ -39,8 +39,8 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, env_state, kept, parse_cli,
-                                  rng_state, save_checkpoint, set_env_state, set_rng_state,
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, check_learning_rates, env_state,
+                                  kept, parse_cli, rng_state, save_checkpoint, set_env_state, set_rng_state,
                                   summary_writer, write_done)
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import motif_scatter_figure
@@ -157,6 +157,7 @@ def parse_args() -> tuple[Args, dict | None]:
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
     check_finite(args)
+    check_learning_rates(args, "learning_rate", "vf_learning_rate")
     positive = ("total_timesteps", "learning_rate", "vf_learning_rate", "num_envs", "num_steps", "seq_len",
                 "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads",
                 "max_grad_norm", "critic_hidden_size", "max_episode_steps")

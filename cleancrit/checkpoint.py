@@ -210,6 +210,17 @@ def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None =
     return args, None
 
 
+def check_learning_rates(args, *names: str) -> None:
+    """ValueError unless each named Adam learning rate is below 1. Adam moves every weight by
+    about the learning rate per step, so a rate of 1 or more is a typo; a huge one (1e38)
+    would otherwise overflow inside Adam's update with a traceback."""
+    for name in names:
+        value = getattr(args, name)
+        if value >= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} must be < 1 (Adam moves each weight by about "
+                             f"the learning rate per step), got {value:g}")
+
+
 def check_finite(args) -> None:
     """ValueError naming the first float flag given as NaN or +-inf (nested dataclasses
     included): a NaN slips through comparisons such as ``0 <= x <= 1`` in the other checks,

@@ -212,6 +212,7 @@ def _fake_run(path, algo="ppo", **args):
     (["--learning-rate", "0"], "--learning-rate must be > 0, got 0.0"),
     (["--learning-rate", "-1e-3"], "--learning-rate must be > 0"),
     (["--learning-rate", "nan"], "--learning-rate must be a finite number, got nan"),
+    (["--learning-rate", "1e38"], "--learning-rate must be < 1 (Adam moves each weight by about the learning rate per step), got 1e+38"),
     (["--ent-coef", "nan"], "--ent-coef must be a finite number, got nan"),
     (["--num-envs", "0"], "--num-envs must be > 0"),
     (["--num-steps", "-64"], "--num-steps must be > 0"),
