@@ -242,8 +242,9 @@ class CritConfig:
     """|w| threshold for an edge in the soft adjacency (Eq. 15)"""
     reg_every: int = 10
     """apply the regularizer every k-th minibatch with its weight scaled by k (lazy
-    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch, and
-    one call (four N x N products and their backward) costs about two PPO minibatches at N = 512"""
+    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch; one
+    call (four N x N products and their backward) takes about 60 ms at N = 512 on one CPU
+    thread, several recurrent minibatches' worth. Each algorithm sets its own default"""
 
 
 def variant_name(cfg: CritConfig) -> str:

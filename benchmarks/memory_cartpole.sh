@@ -3,13 +3,14 @@
 # recurrent PPO against the same script with the recurrence cut off (--no-memory), seeds 1-3,
 # 200k steps, two runs at a time with one thread each.
 # Both use 4 epochs per rollout and an entropy bonus of 0.01 (CleanRL's CartPole settings):
-# with the defaults (10 epochs, no bonus) the recurrent agent oscillated between 250 and 480
-# and seed 2 never held 475 (see benchmarks/README.md).
+# with 10 epochs and no bonus the recurrent agent oscillated between 250 and 480 and seed 2
+# never held 475 (see benchmarks/README.md). 4 minibatches per epoch: the default when the
+# table was measured (it is 16 now).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-200000}
 export OMP_NUM_THREADS=1
-flags="--update-epochs 4 --ent-coef 0.01 --threads 1"
+flags="--update-epochs 4 --ent-coef 0.01 --num-minibatches 4 --threads 1"
 mkdir -p benchmarks/logs
 for seed in 1 2 3; do
   echo "--seed $seed --exp-name ppo_memory"
