@@ -95,7 +95,7 @@ class Args:
     """GAE lambda"""
     num_minibatches: int = 16
     """minibatches per epoch (16: 8 sequences, 128 steps each). On InvertedPendulum-v5, 16 reached
-    a mean return of 900 in 74k-86k steps (seeds 1-3), 4 in 144k-224k (benchmarks/README.md)"""
+    a mean return of 900 in 51k-84k steps (seeds 1-3), 4 in 144k-224k (benchmarks/README.md)"""
     update_epochs: int = 10
     """epochs over each rollout"""
     norm_adv: bool = True
@@ -147,7 +147,7 @@ class Args:
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(
         default_factory=lambda: crit_core.CritConfig(reg_every=40))
     """criticality regularizer; reg_every counts minibatches (40: 4 calls per update of 160
-    minibatches, about 5% of the run's time at N = 512)"""
+    minibatches, 2-4% of the run's time at N = 512 on one CPU thread)"""
     reg_optimizer: Literal["shared", "separate"] = "shared"
     """'shared': the regularizer's gradient joins PPO's in one Adam step (Algorithm 1).
     'separate' (experimental): it gets its own Adam on W, so Adam's per-weight normalisation
