@@ -19,6 +19,7 @@ import sys
 import time
 
 import pytest
+import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cleancrit import checkpoint as ck
@@ -62,13 +63,16 @@ def run_here(monkeypatch, capsys):
     """run_here(algo, args, cwd) -> (exit code, stdout, stderr): the script's main() as the CLI
     runs it, in this process; a sys.exit(message) counts as exit code 1 with the message on
     stderr, as from the shell."""
-    def call(algo, args, cwd):
+    def call(algo, args, cwd, patch=None):
         monkeypatch.chdir(cwd)
         monkeypatch.setattr(sys, "argv", [script(algo), *args])
         capsys.readouterr()
         code = 0
+        module = load(algo)
+        if patch is not None:  # fault injection into the freshly loaded script
+            patch(module)
         try:
-            load(algo).main()
+            module.main()
         except SystemExit as e:
             code = e.code
         out, err = capsys.readouterr()
@@ -216,9 +220,14 @@ def test_nan_stops_and_keeps_last_good_checkpoint(tmp_path, run_here, algo, env,
 
 
 def test_diverging_ddpg_loss_stops_at_last_good_checkpoint(tmp_path, run_here):
-    """A learning rate of 1e30 blows the networks up at the first update (step 900): the loss
-    check stops the run before the checkpoint of that step, the one of step 800 stays."""
-    code, _, err = run_here("ddpg", [*OFF_TINY, "--learning-rate", "1e30"], tmp_path)
+    """An actor whose output turns NaN wherever gradients flow (the actor loss; acting and the
+    TD targets run without gradients) diverges at the first update (step 900): the loss check
+    stops the run before the checkpoint of that step, the one of step 800 stays. (A learning
+    rate of 1e30 used to do this; rates >= 1 are now refused before training.)"""
+    def nan_when_training(module):
+        forward = module.Actor.forward
+        module.Actor.forward = lambda self, s: forward(self, s) * (float("nan") if torch.is_grad_enabled() else 1.0)
+    code, _, err = run_here("ddpg", OFF_TINY, tmp_path, patch=nan_when_training)
     assert code == 1 and "actor loss is nan at step 900; stopped," in err, err[-3000:]
     assert "keeps the checkpoint of step 800" in err, err
     state = ck.load_checkpoint(the_run(tmp_path))

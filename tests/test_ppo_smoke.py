@@ -56,7 +56,9 @@ def test_regularizer_moves_weights_only_when_on(tmp_path):
     """--crit changes the actor core's motif statistics relative to vanilla from the same seed."""
     props = {}
     for crit in (False, True):
-        res = run(["--env-id", "CartPole-v1", *TINY, "--exp-name", f"x{crit}"] + (["--crit"] if crit else []), tmp_path)
+        # --reg-every 1 (Algorithm 1): the default lazy k = 40 would apply it once in these 32 minibatches
+        res = run(["--env-id", "CartPole-v1", *TINY, "--exp-name", f"x{crit}", "--reg-every", "1"]
+                  + (["--crit"] if crit else []), tmp_path)
         assert res.returncode == 0, res.stderr[-3000:]
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
         ea = EventAccumulator(run_dir)
