@@ -3,7 +3,7 @@
 # CPU-sized off-policy settings (see README): N = 64 actor core, 32-unit tanh critic cores,
 # 64-wide Q heads, windows of 4 burn-in + 8 trained steps, 32 windows per update. The update
 # ratio is the default (one update per env step) on InvertedPendulum, 1/2 for DDPG and 1/4 on
-# HalfCheetah-P. VPG runs at its defaults (N = 512).
+# HalfCheetah-P (SAC, then TD3). VPG runs at its defaults (N = 512).
 # Usage: bash benchmarks/issue4.sh [seeds for VPG/TD3/SAC, default "1 2 3"]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +20,9 @@ for seed in $seeds; do
     for v in "" "--crit"; do jobs+=("python algos/ddpg_crit.py --seed 1 --total-timesteps 50000 $CPU --train-every 2 $v"); done
     for m in "" "--no-memory"; do
       jobs+=("python algos/sac_crit.py --env-id cleancrit/HalfCheetah-P-v5 --seed 1 --total-timesteps 200000 $CPU --train-every 4 --exp-name sac_hcp${m:+_nomem} $m")
+    done
+    for m in "" "--no-memory"; do
+      jobs+=("python algos/td3_crit.py --env-id cleancrit/HalfCheetah-P-v5 --seed 1 --total-timesteps 200000 $CPU --train-every 4 --exp-name td3_hcp${m:+_nomem} $m")
     done
   fi
 done
