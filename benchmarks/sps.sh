@@ -2,7 +2,7 @@
 # Issue 2, criteria 4 and 5: steps per second of PPO at N = 512, default settings, one thread
 # per run, same run length. Runs go in pairs, side by side on the two cores, so that both
 # runs of a pair see the same machine: this host's speed drifts by tens of percent over
-# minutes (a vanilla run measured 682 and, 15 minutes later, 409 SPS alone on an idle machine).
+# minutes (a vanilla run measured 682 and, 12 minutes later, 409 SPS alone on an idle machine).
 #   pair 1: vanilla beside --crit with both lambdas 0 (pays the full regularizer cost but
 #           learns exactly like vanilla, so both see the same episodes: the clean cost ratio);
 #   pair 2: vanilla beside --crit with its defaults.
