@@ -42,9 +42,9 @@ import torch.nn as nn
 import tyro
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, check_learning_rates, env_state,
-                                  kept, parse_cli, rng_state, save_checkpoint, set_env_state, set_rng_state,
-                                  summary_writer, write_done)
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_state, kept, parse_cli,
+                                  rng_state, save_checkpoint, set_env_state, set_rng_state, summary_writer,
+                                  write_done)
 from cleancrit.envs import make_vector_env
 from cleancrit.plots import motif_scatter_figure
 from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
@@ -160,18 +160,11 @@ def parse_args() -> tuple[Args, dict | None]:
 
 
 def validate(args: Args) -> None:
+    """One clear message for settings that cannot run, before anything is built."""
     positive = ("total_timesteps", "learning_rate", "num_envs", "buffer_size", "batch_size", "seq_len",
-                "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads")
-    check_finite(args)
-    check_learning_rates(args, "learning_rate")
-    for name in positive + ("critic_hidden_size", "max_episode_steps"):
-        value = getattr(args, name)
-        if value is not None and not value > 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
-    if args.hidden_size < 3:
-        raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
-    if args.checkpoint_every < 0:
-        raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+                "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads",
+                "critic_hidden_size", "max_episode_steps")
+    check_run_args(args, positive, ("learning_rate",))
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
     for name in ("burn_in", "learning_starts", "policy_noise", "exploration_noise", "noise_clip"):

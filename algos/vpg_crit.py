@@ -39,9 +39,9 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_finite, check_learning_rates, env_state,
-                                  kept, parse_cli, rng_state, save_checkpoint, set_env_state, set_rng_state,
-                                  summary_writer, write_done)
+from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_state, kept, parse_cli,
+                                  rng_state, save_checkpoint, set_env_state, set_rng_state, summary_writer,
+                                  write_done)
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import motif_scatter_figure
 
@@ -156,19 +156,10 @@ def parse_args() -> tuple[Args, dict | None]:
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    check_finite(args)
-    check_learning_rates(args, "learning_rate", "vf_learning_rate")
     positive = ("total_timesteps", "learning_rate", "vf_learning_rate", "num_envs", "num_steps", "seq_len",
                 "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads",
                 "max_grad_norm", "critic_hidden_size", "max_episode_steps")
-    for name in positive:
-        value = getattr(args, name)
-        if value is not None and not value > 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
-    if args.hidden_size < 3:
-        raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
-    if args.checkpoint_every < 0:
-        raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+    check_run_args(args, positive, ("learning_rate", "vf_learning_rate"))
     for name in ("gamma", "gae_lambda"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise ValueError(f"--{name.replace('_', '-')} must be in [0, 1], got {getattr(args, name)}")

@@ -221,6 +221,22 @@ def check_learning_rates(args, *names: str) -> None:
                              f"the learning rate per step), got {value:g}")
 
 
+def check_run_args(args, positive: Iterable[str], learning_rates: Iterable[str]) -> None:
+    """The checks every algorithm script makes first, in this order, each a one-line ValueError:
+    no NaN/inf float flag, Adam learning rates below 1, the ``positive`` flags > 0 (None means
+    unset and passes), at least 3 recurrent units (three-node motifs), --checkpoint-every >= 0."""
+    check_finite(args)  # NaN passes every comparison below
+    check_learning_rates(args, *learning_rates)
+    for name in positive:
+        value = getattr(args, name)
+        if value is not None and not value > 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
+    if args.hidden_size < 3:
+        raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
+    if args.checkpoint_every < 0:
+        raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+
+
 def check_finite(args) -> None:
     """ValueError naming the first float flag given as NaN or +-inf (nested dataclasses
     included): a NaN slips through comparisons such as ``0 <= x <= 1`` in the other checks,
