@@ -46,6 +46,7 @@ from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_
                                   rng_state, save_checkpoint, set_env_state, set_rng_state, summary_writer,
                                   write_done)
 from cleancrit.envs import make_vector_env
+from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
 from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
 
@@ -147,10 +148,15 @@ class Args:
     """env steps between loss logs"""
     diag_every: int = 10_000
     """env steps between full crit/ diagnostics (spectra, Lyapunov exponent)"""
+    eval_every: int = 5000
+    """env steps between deterministic evaluations: --eval-episodes episodes without exploration
+    noise in an env of its own, logged as charts/eval_return (0: none)"""
+    eval_episodes: int = 10
+    """episodes per evaluation"""
 
 
 MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "log_every", "diag_every", "threads", "cuda",
-                        "save_model")
+                        "save_model", "eval_every", "eval_episodes")
 
 
 def parse_args() -> tuple[Args, dict | None]:
@@ -163,11 +169,11 @@ def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
     positive = ("total_timesteps", "learning_rate", "num_envs", "buffer_size", "batch_size", "seq_len",
                 "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads",
-                "critic_hidden_size", "max_episode_steps")
+                "critic_hidden_size", "max_episode_steps", "eval_episodes")
     check_run_args(args, positive, ("learning_rate",))
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
-    for name in ("burn_in", "learning_starts", "policy_noise", "exploration_noise", "noise_clip"):
+    for name in ("eval_every", "burn_in", "learning_starts", "policy_noise", "exploration_noise", "noise_clip"):
         if getattr(args, name) < 0:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
     if not 0.0 < args.tau <= 1.0:
@@ -246,16 +252,19 @@ class Policy:
         self.actor, self.args = actor, args
 
     def initial_state(self, num_envs: int):
-        return (torch.zeros(num_envs, self.actor.core.hidden_size), torch.zeros(num_envs, self.actor.scale.shape[0]))
+        device = self.actor.scale.device
+        return (torch.zeros(num_envs, self.actor.core.hidden_size, device=device),
+                torch.zeros(num_envs, self.actor.scale.shape[0], device=device))
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, state, starts: torch.Tensor):
+        obs, starts = obs.to(self.actor.scale.device), starts.to(self.actor.scale.device)  # (training on a GPU)
         h, prev_action = state
         prev_action = prev_action * (1.0 - starts)[:, None]
         reset = starts if self.args.memory else torch.ones_like(starts)
         s, h = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
         action = self.actor(s[0])  # no exploration noise
-        return action.numpy(), (h, action)
+        return action.cpu().numpy(), (h, action)
 
 
 def load_policy(checkpoint: dict, envs) -> Policy:
@@ -380,11 +389,16 @@ def train(args: Args, resume: dict | None = None):
             writer=writer)
         return global_step
 
+    evaluator = TrainingEvaluator(args, args.eval_every, args.eval_episodes)
+    if resume:  # the previous process evaluated this step before its checkpoint
+        evaluator.last_step = global_step
     stop = StopFlag("step").install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally
     completed = False
     try:
         while global_step < args.total_timesteps:
             # A step boundary: the previous env step and its learning update are complete.
+            if evaluator.due(global_step) and not stop.requested:
+                evaluator(Policy(actor, args), writer, global_step)
             if stop.requested or (every and global_step >= next_checkpoint):
                 last_checkpoint = checkpoint()
                 next_checkpoint = (global_step // every + 1) * every if every else None
@@ -500,6 +514,8 @@ def train(args: Args, resume: dict | None = None):
         if last_window is not None and diag_step != global_step:  # the final diagnostics
             diag = log_diagnostics(writer, actor, args, global_step, *last_window)
         log_motif_scatter(writer, actor.core.W, args.reg, global_step, "after")
+        if args.eval_every and evaluator.last_step != global_step:
+            evaluator(Policy(actor, args), writer, global_step)
         last_checkpoint = checkpoint()
         completed = True
     except FloatingPointError as e:  # nothing non-finite was checkpointed
@@ -514,6 +530,7 @@ def train(args: Args, resume: dict | None = None):
             write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
         writer.close()
         envs.close()
+        evaluator.close()
     return run_dir
 
 

@@ -35,6 +35,7 @@ policy has
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 import os
@@ -97,6 +98,55 @@ def make_eval_env(config: dict, obs_rms: dict | None, seed: int, run_dir: str, c
     return envs
 
 
+def play(policy, envs, episodes: int, seed: int) -> tuple[list[float], list[int]]:
+    """Returns and lengths of ``episodes`` episodes of ``policy`` (the contract above) in the
+    one-env vector env ``envs``, reset with ``seed`` first: the same weights give the same
+    numbers. The training scripts call this for their periodic evaluations too."""
+    returns, lengths = [], []
+    state = policy.initial_state(1)
+    obs, _ = envs.reset(seed=seed)
+    starts = torch.ones(1)
+    while len(returns) < episodes:
+        actions, state = policy.act(torch.as_tensor(obs, dtype=torch.float32), state, starts)
+        obs, _, term, trunc, info = envs.step(actions)
+        starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
+        if "_episode" in info and info["_episode"][0]:
+            returns.append(float(info["episode"]["r"][0]))
+            lengths.append(int(info["episode"]["l"][0]))
+    return returns, lengths
+
+
+class TrainingEvaluator:
+    """Periodic deterministic evaluation inside a training run (DDPG, TD3, SAC): every
+    ``every`` env steps, ``episodes`` episodes without exploration noise in an env of its own,
+    built with the run's env settings and reset with the same seed each time, so the number
+    depends on the weights alone. Logs ``charts/eval_return`` and ``charts/eval_length``
+    (means over the episodes). It draws from no global RNG: training runs as it would without it."""
+
+    def __init__(self, args, every: int, episodes: int):
+        self.every, self.episodes, self.seed = every, episodes, args.seed + 10_000
+        self.envs = make_eval_env(dataclasses.asdict(args), None, self.seed, "", False) if every else None
+        self.last_step = None
+
+    def due(self, step: int) -> bool:
+        """An evaluation is due at the first step boundary at or after each multiple of every."""
+        return bool(self.every) and step >= self.every and step // self.every > (self.last_step or 0) // self.every
+
+    def __call__(self, policy, writer, step: int) -> float:
+        returns, lengths = play(policy, self.envs, self.episodes, self.seed)
+        self.last_step = step
+        mean = float(np.mean(returns))
+        writer.add_scalar("charts/eval_return", mean, step)
+        writer.add_scalar("charts/eval_length", float(np.mean(lengths)), step)
+        print(f"eval at step {step}: return {mean:.1f} +- {np.std(returns):.1f} over {self.episodes} "
+              f"deterministic episodes", flush=True)
+        return mean
+
+    def close(self):
+        if self.envs is not None:
+            self.envs.close()
+
+
 def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False) -> dict:
     """Play ``episodes`` deterministic episodes; write and return the eval.json record."""
     run_dir = os.path.normpath(run_dir)
@@ -116,18 +166,8 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
     envs = make_eval_env(config, obs_rms, seed, run_dir, capture_video)
     try:
         policy = module.load_policy(ckpt, envs)
-        returns, lengths = [], []
-        state = policy.initial_state(1)
-        obs, _ = envs.reset(seed=seed)
-        starts = torch.ones(1)
         start = time.time()
-        while len(returns) < episodes:
-            actions, state = policy.act(torch.as_tensor(obs, dtype=torch.float32), state, starts)
-            obs, _, term, trunc, info = envs.step(actions)
-            starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-            if "_episode" in info and info["_episode"][0]:
-                returns.append(float(info["episode"]["r"][0]))
-                lengths.append(int(info["episode"]["l"][0]))
+        returns, lengths = play(policy, envs, episodes, seed)
     finally:
         envs.close()
     record = {"algo": config["algo"], "checkpoint": os.path.basename(ckpt["path"]),

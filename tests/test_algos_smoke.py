@@ -45,6 +45,8 @@ def test_smoke_tags_and_model(tmp_path, algo, crit):
     ea = EventAccumulator(run_dir, size_guidance={"images": 0})
     ea.Reload()
     expected = {"charts/episodic_return", "charts/SPS"} | LOSS_TAGS[algo] | CRIT_TAGS
+    if algo != "vpg":  # the final deterministic evaluation
+        expected |= {"charts/eval_return", "charts/eval_length"}
     assert expected <= set(ea.Tags()["scalars"]), expected - set(ea.Tags()["scalars"])
     assert {"crit/motif_scatter_before", "crit/motif_scatter_after"} <= set(ea.Tags()["images"])
     if algo == "vpg":  # BPTT chunks replayed from stored states reproduce the rollout
@@ -69,6 +71,34 @@ def test_regularizer_moves_the_actor_core(tmp_path, algo):
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
         W[crit] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]["core.weight_hh"]
     assert (W[True] - W[False]).abs().max() > 1e-3
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_evaluations_leave_training_alone(tmp_path, algo):
+    """Periodic deterministic evaluations log charts/eval_return at every multiple of
+    --eval-every and at the end, and draw from no training RNG: the trained weights are the
+    same bit for bit as without them. The last evaluation equals what cleancrit.evaluate
+    reports for the saved model (same seed, same episodes)."""
+    weights, evals = {}, None
+    for every in (0, 500):
+        res = run(algo, OFF_POLICY_TINY + ["--exp-name", f"e{every}", "--eval-every", str(every),
+                                           "--eval-episodes", "3"], tmp_path)
+        assert res.returncode == 0, res.stderr[-3000:]
+        (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*__e{every}__*"))
+        weights[every] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]
+        ea = EventAccumulator(run_dir)
+        ea.Reload()
+        if every:
+            evals = [(e.step, e.value) for e in ea.Scalars("charts/eval_return")]
+        else:
+            assert "charts/eval_return" not in ea.Tags()["scalars"]
+    assert [s for s, _ in evals] == [500, 1000, 1200]
+    for name, w in weights[0].items():
+        assert torch.equal(w, weights[500][name]), name
+    record = subprocess.run([sys.executable, "-m", "cleancrit.evaluate", run_dir, "--episodes", "3"],
+                            cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert record.returncode == 0, record.stderr[-2000:]
+    assert json.load(open(os.path.join(run_dir, "eval.json")))["mean_return"] == pytest.approx(evals[-1][1], abs=1e-4)
 
 
 def test_masked_task_and_no_memory(tmp_path):
