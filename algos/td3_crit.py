@@ -134,7 +134,8 @@ class Args:
     cell: Literal["residual", "tanh"] = "residual"
     """the actor core's cell: 'residual' (the paper's) or a plain tanh RNN"""
     self_weight: float | None = -1.0
-    """W's diagonal w_ii starts at this value (None: keep the init's); see ppo_crit.py"""
+    """W's diagonal w_ii of every residual core starts at this value (None: keep the init's);
+    plain tanh cores (the critics' by default) keep the init's diagonal; see ppo_crit.py"""
     memory: bool = True
     """--no-memory zeroes every core's state before each step and drops the previous action
     from the input (recurrence cut off)"""
@@ -192,7 +193,8 @@ class Actor(nn.Module):
     def __init__(self, in_dim, action_space, args: Args):
         super().__init__()
         self.core = crit_core.ResidualRNN(in_dim, args.hidden_size, dt=args.dt, init=args.init,
-                                          cell=args.cell, self_weight=args.self_weight)
+                                          cell=args.cell,
+                                          self_weight=args.self_weight if args.cell == "residual" else None)
         self.head = nn.Linear(args.hidden_size, action_space.shape[0])
         self.register_buffer("scale", torch.tensor((action_space.high - action_space.low) / 2, dtype=torch.float32))
         self.register_buffer("center", torch.tensor((action_space.high + action_space.low) / 2, dtype=torch.float32))
@@ -208,7 +210,7 @@ class Critic(nn.Module):
         super().__init__()
         n = args.critic_hidden_size or args.hidden_size
         self.core = crit_core.ResidualRNN(in_dim, n, dt=args.dt, cell=args.critic_cell,
-                                          self_weight=args.self_weight)
+                                          self_weight=args.self_weight if args.critic_cell == "residual" else None)
         m = args.q_hidden_size
         self.q = nn.Sequential(nn.Linear(n + action_dim, m), nn.ReLU(), nn.Linear(m, m), nn.ReLU(), nn.Linear(m, 1))
 

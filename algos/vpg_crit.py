@@ -130,8 +130,11 @@ class Args:
     cell: Literal["residual", "tanh"] = "residual"
     """'residual' (the paper's) or a plain tanh RNN for comparison"""
     self_weight: float | None = -1.0
-    """W's diagonal w_ii starts at this value (None: keep the init's). Theorem 2 assumes w_ii < 0;
-    with PyTorch's init alone the residual state drifts (rho(I + W) ~ 1.59) and PPO barely learns"""
+    """W's diagonal w_ii of every residual core starts at this value (None: keep the init's).
+    Theorem 2 assumes w_ii < 0; with PyTorch's init alone the residual state drifts
+    (rho(I + W) ~ 1.59) and PPO barely learns. Plain tanh cores keep the init's diagonal: there
+    w_ii = -1 makes each unit's state flip sign every step (h' ~ tanh(-h + ...)), a ringing
+    that slowed their learning"""
     memory: bool = True
     """--no-memory resets the hidden state every step (recurrence cut off, for ablations)"""
 
@@ -208,16 +211,20 @@ class Encoder(nn.Module):
         return self.cnn(x).reshape(T, B, -1)
 
 
+def core_settings(args: Args, cell: str) -> dict:
+    """A core's init settings; the self-weight goes to residual cells only (see --self-weight)."""
+    return dict(dt=args.dt, init=args.init, self_weight=args.self_weight if cell == "residual" else None)
+
+
 class Agent(nn.Module):
     def __init__(self, obs_shape, action_space: gym.Space, args: Args):
         super().__init__()
         self.encoder = Encoder(obs_shape)  # shared by actor and critic
-        core = dict(dt=args.dt, init=args.init, self_weight=args.self_weight)
         critic_size = args.critic_hidden_size or args.hidden_size
         self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, args.hidden_size, cell=args.cell,
-                                                **core)  # the regularized core
-        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, critic_size,
-                                                 cell=args.critic_cell, **core)
+                                                **core_settings(args, args.cell))  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, critic_size, cell=args.critic_cell,
+                                                 **core_settings(args, args.critic_cell))
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
         self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)

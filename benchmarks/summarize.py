@@ -1,6 +1,10 @@
 """Summarise runs/ for the benchmark notes: steps to a score, final return, crit/ statistics.
 
     python benchmarks/summarize.py "runs/InvertedPendulum-v5__*" --threshold 900
+
+Runs with charts/eval_return (DDPG, TD3, SAC) get one more column: the first evaluation at or
+above the threshold, the evaluation at half the run (the latest at or before it), the last and
+the best.
 """
 
 import dataclasses
@@ -60,8 +64,16 @@ def main(args: Args):
         if args.success:
             last = [e.value for e in rets[-100:]]
             success = f" success {np.mean([r > 0 for r in last]):.2f} of the last {len(last)} episodes |"
+        evals = ""
+        if "charts/eval_return" in tags:  # the off-policy scripts' deterministic evaluations
+            ev = ea.Scalars("charts/eval_return")
+            first = next((e.step for e in ev if e.value >= args.threshold), None)
+            half = max((e for e in ev if e.step <= ev[-1].step // 2), key=lambda e: e.step, default=None)
+            evals = (f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
+                     f"{half.value:.1f} at {half.step} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
+                     f"best {max(e.value for e in ev):.1f} |")
         print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} | "
-              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}")
+              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}")
 
 
 if __name__ == "__main__":

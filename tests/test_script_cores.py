@@ -1,0 +1,49 @@
+"""The cores the five scripts build: a plain tanh core (every critic's, by default) keeps its
+init's diagonal. With w_ii = -1 a tanh unit is h' = tanh(-h + ...), which flips sign every step:
+the state never settles, even under a constant input, and the critic has to read a period-2
+oscillation. The residual actor cores do get the self-weight (w_ii = -1 makes I + dt W's
+diagonal zero)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from cleancrit.evaluate import import_algo
+
+
+def settle_gap(core, steps=60):
+    """|h[T] - h[T-1]| at the end of a constant input: ~0 for a state that settles."""
+    torch.manual_seed(0)
+    x = torch.randn(1, 1, core.input_size).expand(steps, 1, core.input_size)
+    with torch.no_grad():
+        s, _ = core(x, torch.zeros(1, core.hidden_size))
+    return float((s[-1] - s[-2]).abs().max())
+
+
+def built_cores(algo):
+    """(the actor's core, the critic's core) as the script builds them, at a small size."""
+    module = import_algo(algo)
+    args = module.Args(hidden_size=32, critic_hidden_size=32)
+    box = gym.spaces.Box(-np.ones(1, np.float32), np.ones(1, np.float32))
+    torch.manual_seed(0)
+    if algo in ("ppo", "vpg"):
+        agent = module.Agent((4,), box, args)
+        return agent.actor_core, agent.critic_core
+    return module.Actor(5, box, args).core, module.Critic(5, 1, args).core
+
+
+@pytest.mark.parametrize("algo", ["ppo", "vpg", "ddpg", "td3", "sac"])
+def test_tanh_critic_core_settles(algo):
+    actor_core, critic_core = built_cores(algo)
+    assert critic_core.cell == "tanh"  # the default critic cell
+    assert settle_gap(critic_core) < 1e-3
+    assert actor_core.cell == "residual"
+    assert torch.allclose(actor_core.W.diagonal(), torch.full((32,), -1.0))
+
+
+def test_a_self_inhibited_tanh_core_rings():
+    """The oracle for the test above: the same tanh core with w_ii = -1 never settles."""
+    from crit_core import ResidualRNN
+    torch.manual_seed(0)
+    assert settle_gap(ResidualRNN(5, 32, cell="tanh", self_weight=-1.0)) > 0.1
