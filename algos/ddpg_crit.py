@@ -391,7 +391,7 @@ def train(args: Args, resume: dict | None = None):
             writer=writer)
         return global_step
 
-    evaluator = TrainingEvaluator(args, args.eval_every, args.eval_episodes)
+    evaluator = TrainingEvaluator(args)
     if resume:  # the previous process evaluated this step before its checkpoint
         evaluator.last_step = global_step
     stop = StopFlag("step").install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally

@@ -118,14 +118,15 @@ def play(policy, envs, episodes: int, seed: int) -> tuple[list[float], list[int]
 
 class TrainingEvaluator:
     """Periodic deterministic evaluation inside a training run (DDPG, TD3, SAC): every
-    ``every`` env steps, ``episodes`` episodes without exploration noise in an env of its own,
+    ``--eval-every`` env steps, ``--eval-episodes`` episodes without exploration noise in an env of its own,
     built with the run's env settings and reset with the same seed each time, so the number
     depends on the weights alone. Logs ``charts/eval_return`` and ``charts/eval_length``
     (means over the episodes). It draws from no global RNG: training runs as it would without it."""
 
-    def __init__(self, args, every: int, episodes: int):
-        self.every, self.episodes, self.seed = every, episodes, args.seed + 10_000
-        self.envs = make_eval_env(dataclasses.asdict(args), None, self.seed, "", False) if every else None
+    def __init__(self, args):
+        """``args``: the script's Args (eval_every, eval_episodes, seed and the env settings)."""
+        self.every, self.episodes, self.seed = args.eval_every, args.eval_episodes, args.seed + 10_000
+        self.envs = make_eval_env(dataclasses.asdict(args), None, self.seed, "", False) if self.every else None
         self.last_step = None
 
     def due(self, step: int) -> bool:
