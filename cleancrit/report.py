@@ -57,6 +57,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from cleancrit.plots import plt
 
 RETURN_TAG = "charts/episodic_return"
+EVAL_RETURN_TAG = "charts/eval_return"
 MOTIF_TAGS = ("crit/p4", "crit/p5", "crit/p9", "crit/p10")
 CRITICALITY_TAGS = {
     "crit/rho_I_plus_dtW": "rho(I + dt W) (Fig. 6)",
@@ -85,6 +86,9 @@ class Args:
     """glob on run directory names, e.g. 'InvertedPendulum-v5__ppo_*'"""
     window: int = 20
     """episodes averaged in 'return at step s'"""
+    return_tag: str = RETURN_TAG
+    """the return series: charts/episodic_return (training episodes), or charts/eval_return
+    (DDPG, TD3, SAC: each point already a mean of deterministic episodes; use --window 1)"""
     halfway: float = 0.5
     """fraction of training at which the convergence metric is read"""
     grid: int = 200
@@ -268,9 +272,9 @@ def return_at(series: Series, steps, window: int) -> np.ndarray:
     return np.where(ends > 0, (cumulative[ends] - cumulative[starts]) / count, np.nan)
 
 
-def run_return(run: Run, step: float, window: int) -> float:
+def run_return(run: Run, step: float, window: int, tag: str = RETURN_TAG) -> float:
     """Return at `step`, NaN when the run logged no episode or has not reached that step."""
-    series = run.scalars.get(RETURN_TAG)
+    series = run.scalars.get(tag)
     if series is None or not len(series.steps) or step > run.last_step:
         return math.nan
     return float(return_at(series, [step], window)[0])
@@ -280,10 +284,10 @@ def nominal_length(run: Run) -> int:
     return int(run.total_timesteps) if run.total_timesteps else run.last_step
 
 
-def time_to_threshold(run: Run, threshold: float, window: int) -> tuple[float, float]:
+def time_to_threshold(run: Run, threshold: float, window: int, tag: str = RETURN_TAG) -> tuple[float, float]:
     """(steps, seconds from the run's first event) at which the run's return first reaches
     `threshold`; NaN, NaN if it never does."""
-    series = run.scalars.get(RETURN_TAG)
+    series = run.scalars.get(tag)
     if series is None or not len(series.steps) or math.isnan(threshold):
         return math.nan, math.nan
     smoothed = return_at(series, series.steps, window)
@@ -384,8 +388,8 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
     rows, comparisons = [], []
     finals = {}
     for g in groups:
-        final = [run_return(r, r.last_step, args.window) if r.complete else math.nan for r in g.runs]
-        half = [run_return(r, args.halfway * nominal_length(r), args.window) for r in g.runs]
+        final = [run_return(r, r.last_step, args.window, args.return_tag) if r.complete else math.nan for r in g.runs]
+        half = [run_return(r, args.halfway * nominal_length(r), args.window, args.return_tag) for r in g.runs]
         finals[id(g)] = summary(final)
         motifs = {}
         for tag in MOTIF_TAGS:
@@ -419,8 +423,8 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                          f"({reference.total_timesteps} against {g.total_timesteps} steps)")
         means = [row["final_return"]["mean"], ref_row["final_return"]["mean"]]
         threshold = min(means) if None not in means else math.nan
-        hits = [time_to_threshold(r, threshold, args.window) for r in g.runs]
-        ref_hits = [time_to_threshold(r, threshold, args.window) for r in reference.runs]
+        hits = [time_to_threshold(r, threshold, args.window, args.return_tag) for r in g.runs]
+        ref_hits = [time_to_threshold(r, threshold, args.window, args.return_tag) for r in reference.runs]
         comparisons.append({"algo": g.algo, "env_id": g.env_id, "variant": g.variant, "label": g.label,
                             "vanilla": reference.exp_name, "threshold": None if math.isnan(threshold) else threshold,
                             "steps": summary([h[0] for h in hits]), "seconds": summary([h[1] for h in hits]),
@@ -442,7 +446,7 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
         out[algo] = {"envs": envs, "metrics": {}}
         for metric, step_of in (("final_return", lambda r: r.last_step if r.complete else math.inf),
                                 ("return_at_halfway", lambda r: args.halfway * nominal_length(r))):
-            scores = {id(g): np.array([run_return(r, step_of(r), args.window) for r in g.runs]) for g in algo_groups}
+            scores = {id(g): np.array([run_return(r, step_of(r), args.window, args.return_tag) for r in g.runs]) for g in algo_groups}
             bounds = {}
             for env in envs:
                 pooled = np.concatenate([scores[id(g)] for g in algo_groups if g.env_id == env])
@@ -497,7 +501,7 @@ def group_curve(g: Group, tag: str, grid: np.ndarray, window: int) -> np.ndarray
         series = run.scalars.get(tag)
         if series is None or not len(series.steps):
             continue
-        if tag == RETURN_TAG:
+        if tag in (RETURN_TAG, EVAL_RETURN_TAG):
             ys[i] = return_at(series, grid, window)
             ys[i, grid > run.last_step] = np.nan
         else:
@@ -535,8 +539,8 @@ def learning_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
         envs = sorted({g.env_id for g in groups if g.algo == algo})
         fig, axes = panel_grid(len(envs))
         for ax, env in zip(axes, envs):
-            plot_curves(ax, [g for g in groups if g.algo == algo and g.env_id == env], RETURN_TAG, args)
-            ax.set(title=f"{algo.upper()} {env}", ylabel=f"return (mean of last {args.window} episodes)")
+            plot_curves(ax, [g for g in groups if g.algo == algo and g.env_id == env], args.return_tag, args)
+            ax.set(title=f"{algo.upper()} {env}", ylabel=f"{args.return_tag.split('/')[-1]} (mean of last {args.window})")
         fig.tight_layout()
         fig.savefig(os.path.join(args.out, f"learning_curves_{algo}.png"))
         plt.close(fig)
@@ -557,7 +561,7 @@ def ablation_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
             continue
         fig, axes = panel_grid(len(panels))
         for ax, (env, present) in zip(axes, panels):
-            plot_curves(ax, present, RETURN_TAG, args, band=False)  # no bands, as in the paper
+            plot_curves(ax, present, args.return_tag, args, band=False)  # no bands, as in the paper
             ax.set(title=f"{algo.upper()} ablation, {env}", ylabel="return")
         fig.tight_layout()
         fig.savefig(os.path.join(args.out, f"ablation_{algo}.png"))
@@ -612,7 +616,7 @@ def aggregate_figure(algo: str, metrics: dict, args: Args) -> str | None:
 # ----------------------------------------------------------------------------- report.md
 
 DEFINITIONS = """\
-- **return at step s**: mean of the last {window} values of `charts/episodic_return` logged at
+- **return at step s**: mean of the last {window} values of `{tag}` logged at
   steps <= s (fewer if fewer episodes have ended by then; undefined before the first one).
 - **final return**: the return at the run's last step (`done.json`'s `global_step`, else the
   last logged step); undefined for a run that stopped early (no `done.json` and under 95% of
@@ -668,7 +672,7 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
                               for k in differing[:5])
             notes.append(f"{who}: the seeds' configs differ ({shown}{'; ...' if len(differing) > 5 else ''}); "
                          "give different settings different exp names (sweep --exp-suffix)")
-        for tag in (RETURN_TAG, *MOTIF_TAGS):
+        for tag in (args.return_tag, *MOTIF_TAGS):
             lacking = [str(r.seed) for r in g.runs if tag not in r.scalars]
             if lacking:
                 notes.append(f"{who}: seed(s) {', '.join(lacking)} logged no {tag}")
@@ -676,7 +680,7 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
     lines = ["# cleancrit report", "",
              f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
              + ("" if args.include == "*" else f" matching `{args.include}`") + ".", "",
-             "## Definitions", "", DEFINITIONS.format(window=args.window, pct=pct, halfway=args.halfway,
+             "## Definitions", "", DEFINITIONS.format(window=args.window, tag=args.return_tag, pct=pct, halfway=args.halfway,
                                                      reps=args.bootstrap_reps), ""]
     body: list[str] = ["## Learning curves (Fig. 4, Fig. 8)", ""]
     learning_figures(groups, args, body)

@@ -14,7 +14,7 @@ T0 = 1000.0  # wall time of each run's first event; returns are logged at T0 + s
 
 
 def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=True, config=None,
-              scatter=True, end=None):
+              scatter=True, end=None, eval_returns=()):
     """A run directory as the algorithms write it: events up to step `end` (default: total),
     config.json, done.json."""
     end = total if end is None else end
@@ -29,6 +29,8 @@ def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=
         w.add_scalar(tag, 1.0, end, walltime=T0 + end / 10)
     for step, r in returns:
         w.add_scalar("charts/episodic_return", r, step, walltime=T0 + step / 10)
+    for step, r in eval_returns:
+        w.add_scalar("charts/eval_return", r, step, walltime=T0 + step / 10)
     if scatter:
         fig, ax = plt.subplots()
         ax.plot([0, 1])
@@ -101,6 +103,24 @@ def test_tables_from_known_values(known_runs, tmp_path):
                 "scatter_ppo_Env-v0_vanilla_seed1_before.png"):
         assert (out / png).stat().st_size > 1000, png
     assert "ablation_ppo.png" not in md  # neither motif nor criticality alone: no Fig. 7
+
+
+def test_eval_return_tag(tmp_path):
+    """--return-tag charts/eval_return reads the evaluations instead of the training episodes."""
+    runs, out = str(tmp_path / "runs"), tmp_path / "report"
+    steps = (250, 500, 750, 1000)
+    for seed, evals in ((1, (100, 400, 900, 1000)), (2, (100, 200, 500, 800))):
+        write_run(runs, f"Env-v0__td3_vanilla__{seed}__1", zip(steps, (5, 5, 5, 5)), config={"algo": "td3"},
+                  eval_returns=zip(steps, evals))
+    args = dict(runs_dir=runs, out=str(out), bootstrap_reps=50, window=1)
+    assert report.main(report.Args(**args, return_tag="charts/eval_return")) == 0
+    (group,) = json.loads((out / "report.json").read_text())["groups"]
+    assert group["final_return"]["mean"] == 900.0  # (1000 + 800) / 2
+    assert group["return_at_halfway"]["mean"] == 300.0  # (400 + 200) / 2, at step 500
+    assert "`charts/eval_return`" in (out / "report.md").read_text()
+    assert report.main(report.Args(**args)) == 0  # the default: the training episodes
+    (group,) = json.loads((out / "report.json").read_text())["groups"]
+    assert group["final_return"]["mean"] == 5.0
 
 
 def test_uneven_runs_are_stated(known_runs, tmp_path):
