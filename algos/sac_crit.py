@@ -206,7 +206,7 @@ class Actor(nn.Module):
         self.register_buffer("center", torch.tensor((action_space.high + action_space.low) / 2, dtype=torch.float32))
 
     def forward(self, states):
-        """(sampled action, its log-probability, the deterministic action)."""
+        """(sampled action, its log-probability)."""
         mean = self.mean(states)
         log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(self.log_std(states)) + 1)
         u = mean + log_std.exp() * torch.randn_like(mean)
@@ -214,7 +214,7 @@ class Actor(nn.Module):
         # log N(u; mean, std) minus the log-Jacobian of the squashing a = center + scale * tanh(u)
         log_prob = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
                     - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)).sum(-1)
-        return y * self.scale + self.center, log_prob, torch.tanh(mean) * self.scale + self.center
+        return y * self.scale + self.center, log_prob
 
     def deterministic(self, states):
         """The squashed mean, drawing no noise (evaluations leave the training RNG alone)."""
@@ -476,7 +476,7 @@ def train(args: Args, resume: dict | None = None):
             s_a = unroll(actor.core, x, starts, args.memory) if actor_update else None
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, starts, args.memory)
-                next_action, next_log_prob, _ = actor(step_from(actor.core, s_a_now, x_next, args.memory))
+                next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))
                 q_next = torch.min(*(qf(step_from(qf.core, unroll(qf.core, x, starts, args.memory), x_next, args.memory),
                                         next_action) for qf in (qf1_target, qf2_target)))
                 target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * (q_next - alpha * next_log_prob)
@@ -493,7 +493,7 @@ def train(args: Args, resume: dict | None = None):
             num_updates += 1
 
             if actor_update:
-                pi, log_prob, _ = actor(s_a)
+                pi, log_prob = actor(s_a)
                 # the critics' states from this update (detached): the actor's gradient flows
                 # through the action only, as in feed-forward SAC
                 min_q = torch.min(qf1(s_q1.detach(), pi), qf2(s_q2.detach(), pi))
