@@ -4,11 +4,12 @@
 
 Runs with charts/eval_return (DDPG, TD3, SAC) get one more column: the first evaluation at or
 above the threshold, the evaluation at half the run (the latest at or before it), the last and
-the best.
+the best (half: of the configured --total-timesteps).
 """
 
 import dataclasses
 import glob
+import json
 import os
 
 import numpy as np
@@ -38,7 +39,7 @@ def steps_to(returns, threshold, window):
 
 def main(args: Args):
     print(f"| run | steps to mean-{args.window} return >= {args.threshold:g} | final mean-{args.window} "
-          f"return | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
+          f"return (best) | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
           f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|")
     for d in sorted(glob.glob(args.pattern)):
         if not os.path.isdir(d):
@@ -53,6 +54,8 @@ def main(args: Args):
         rets = ea.Scalars("charts/episodic_return")
         hit = steps_to(rets, args.threshold, args.window)
         final = np.mean([e.value for e in rets[-args.window:]])
+        values = np.array([e.value for e in rets])
+        best = max(values[max(0, i + 1 - args.window):i + 1].mean() for i in range(len(values)))
         sps = ea.Scalars("charts/SPS")[-1].value
         p = [ea.Scalars(f"crit/p{m}") for m in (4, 5, 9, 10)]
         props = " ".join(f"{s[0].value:.4f}" for s in p) + " -> " + " ".join(f"{s[-1].value:.4f}" for s in p)
@@ -68,11 +71,16 @@ def main(args: Args):
         if "charts/eval_return" in tags:  # the off-policy scripts' deterministic evaluations
             ev = ea.Scalars("charts/eval_return")
             first = next((e.step for e in ev if e.value >= args.threshold), None)
-            half = max((e for e in ev if e.step <= ev[-1].step // 2), key=lambda e: e.step, default=None)
+            total = ev[-1].step
+            if os.path.exists(f"{d}/config.json"):  # the configured length, also for an unfinished run
+                with open(f"{d}/config.json") as f:
+                    total = json.load(f).get("total_timesteps", total)
+            half = max((e for e in ev if e.step <= total // 2), key=lambda e: e.step, default=None)
+            half = "n/a" if half is None else f"{half.value:.1f} at {half.step}"
             evals = (f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
-                     f"{half.value:.1f} at {half.step} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
+                     f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
                      f"best {max(e.value for e in ev):.1f} |")
-        print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} | "
+        print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
               f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}")
 
 
