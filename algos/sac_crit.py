@@ -50,7 +50,7 @@ from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_
 from cleancrit.envs import make_vector_env
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
-from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
+from cleancrit.replay import SequenceReplayBuffer, actor_window, core_starts, loss_mask, step_from, unroll
 
 
 @dataclass
@@ -143,6 +143,11 @@ class Args:
     from the input (recurrence cut off)"""
     prev_action: bool = True
     """the cores also read the previous action (zero at an episode's start)"""
+    actor_state: Literal["recompute", "stored"] = "recompute"
+    """where the actor's state at a replay window's first step comes from: 'recompute' starts it
+    from zero (the burn-in warms it up); 'stored' from the state the actor had there when acting
+    (R2D2's stored state), so training also sees the states that long episodes reach; costs
+    4 N bytes per replay step (2 GB at N = 512 and 1M steps). The critics always recompute"""
 
     # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)
@@ -340,7 +345,9 @@ def train(args: Args, resume: dict | None = None):
     target_entropy = -float(act_dim)
     log_alpha = torch.tensor(math.log(args.alpha), device=device, requires_grad=args.autotune)
     alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
-    rb = SequenceReplayBuffer(args.buffer_size, args.num_envs, obs_shape, act_dim, seed=args.seed)
+    stored_states = args.actor_state == "stored"
+    rb = SequenceReplayBuffer(args.buffer_size, args.num_envs, obs_shape, act_dim, seed=args.seed,
+                              state_size=args.hidden_size if stored_states else 0)
     window = args.burn_in + args.seq_len
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
@@ -434,6 +441,7 @@ def train(args: Args, resume: dict | None = None):
                 x = core_input(torch.as_tensor(obs, dtype=torch.float32, device=device),
                                torch.as_tensor(prev_action, device=device), args)
                 reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
+                entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
                 s, h = actor.core(x[None], h, reset[None])
                 if not torch.isfinite(h).all():
                     what = "the observation" if not np.isfinite(obs).all() else "the actor's recurrent state"
@@ -450,7 +458,7 @@ def train(args: Args, resume: dict | None = None):
             if not (np.isfinite(reward).all() and np.isfinite(real_next_obs).all()):  # keep it out of the replay
                 what = "the reward" if not np.isfinite(reward).all() else "the observation"
                 raise FloatingPointError(f"{what} went non-finite at step {global_step}")
-            rb.add(obs, prev_action, action, reward, real_next_obs, term, start)
+            rb.add(obs, prev_action, action, reward, real_next_obs, term, start, actor_state=entering)
             if "_episode" in infos:
                 for i in np.flatnonzero(infos["_episode"]):
                     recent_returns.append(float(infos["episode"]["r"][i]))
@@ -466,6 +474,7 @@ def train(args: Args, resume: dict | None = None):
                 learn_start = (time.time(), global_step)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
+            a_starts, a_h0 = actor_window(b, starts)  # the actor's window: from zero or its stored state
             weight = mask / mask.sum()  # each trusted step's share of a loss
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
             last_window = (x, starts)
@@ -473,9 +482,9 @@ def train(args: Args, resume: dict | None = None):
             actor_update = (num_updates + 1) % args.policy_frequency == 0
             # One actor unroll serves both the policy loss (with gradient) and, detached, the
             # next actions of the TD target (SAC has no target actor).
-            s_a = unroll(actor.core, x, starts, args.memory) if actor_update else None
+            s_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0) if actor_update else None
             with torch.no_grad():
-                s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, starts, args.memory)
+                s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
                 next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))
                 q_next = torch.min(*(qf(step_from(qf.core, unroll(qf.core, x, starts, args.memory), x_next, args.memory),
                                         next_action) for qf in (qf1_target, qf2_target)))

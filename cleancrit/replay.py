@@ -4,10 +4,14 @@ Each vector env writes its own stream of steps into a ring of ``capacity // num_
 so a stream holds whole episodes back to back, in time order. A training sample is a window of
 ``burn_in + seq_len`` consecutive steps of one stream.
 
-Hidden states are *recomputed* from zero at the window's first step, never taken from storage:
-a stored state was produced by older weights (and the target networks never had one), so
-replaying from it would train on states the current networks cannot produce. The first
+Hidden states are *recomputed* from zero at the window's first step by default: a stored
+state was produced by older weights (and the target networks never had one). The first
 ``burn_in`` steps only warm the state up and are masked out of the losses (R2D2's burn-in).
+With ``state_size > 0`` the buffer also keeps the actor core's state entering every step (zero
+at an episode start), and the actor may start a window from it instead (R2D2's stored state,
+then the same masked burn-in). That matters for a core whose state keeps growing along an
+episode (a residual core with rho(I + dt W) > 1 and saturated units adds up to dt per step):
+a window recomputed from zero never shows training the states a long episode reaches.
 
 Episode boundaries: ``starts[t]`` marks the first step of an episode and the cores zero their
 state there, so nothing flows from one episode into the next; a step whose state was built from
@@ -27,7 +31,8 @@ import torch
 
 
 class SequenceReplayBuffer:
-    def __init__(self, capacity: int, num_envs: int, obs_shape: tuple, action_dim: int, seed: int = 0):
+    def __init__(self, capacity: int, num_envs: int, obs_shape: tuple, action_dim: int, seed: int = 0,
+                 state_size: int = 0):
         if capacity < num_envs:
             raise ValueError(f"replay capacity {capacity} is smaller than the {num_envs} envs")
         self.slots, self.num_envs = capacity // num_envs, num_envs
@@ -39,13 +44,20 @@ class SequenceReplayBuffer:
         self.reward = np.zeros((S, E), dtype=np.float32)
         self.terminated = np.zeros((S, E), dtype=np.float32)  # true end: no bootstrap
         self.start = np.zeros((S, E), dtype=bool)
+        self.fields = self.FIELDS
+        if state_size:  # the actor core's state entering each step (4 * state_size bytes a step)
+            self.actor_state = np.zeros((S, E, state_size), dtype=np.float32)
+            self.fields = self.FIELDS + ("actor_state",)
         self.pos = 0          # next slot to write (same for every stream)
         self.size = 0         # filled slots per stream
         self.skip = np.zeros(E, dtype=np.int64)  # oldest slots dropped: rest of an evicted episode
         self.rng = np.random.default_rng(seed)
 
-    def add(self, obs, prev_action, action, reward, next_obs, terminated, start):
-        """One vector step: arrays with a leading num_envs axis."""
+    def add(self, obs, prev_action, action, reward, next_obs, terminated, start, actor_state=None):
+        """One vector step: arrays with a leading num_envs axis (``actor_state`` [num_envs, N]:
+        the state the actor's core started this step from, given iff the buffer keeps states)."""
+        if (actor_state is not None) != ("actor_state" in self.fields):
+            raise ValueError("actor_state must be given exactly when the buffer was built with state_size > 0")
         p = self.pos
         if self.size == self.slots:  # overwriting the oldest slot of every stream
             for e in range(self.num_envs):
@@ -57,6 +69,8 @@ class SequenceReplayBuffer:
         self.obs[p], self.next_obs[p] = obs, next_obs
         self.prev_action[p], self.action[p] = prev_action, action
         self.reward[p], self.terminated[p], self.start[p] = reward, terminated, start
+        if actor_state is not None:
+            self.actor_state[p] = actor_state
         self.pos = (p + 1) % self.slots
         self.size = min(self.size + 1, self.slots)
 
@@ -74,7 +88,7 @@ class SequenceReplayBuffer:
 
     def state_dict(self) -> dict:
         """The filled slots, the pointers and the sampling generator (for checkpoints)."""
-        return {k: getattr(self, k)[:self.size].copy() for k in self.FIELDS} | {
+        return {k: getattr(self, k)[:self.size].copy() for k in self.fields} | {
             "pos": self.pos, "size": self.size, "skip": self.skip.copy(), "slots": self.slots,
             "rng": self.rng.bit_generator.state}
 
@@ -82,7 +96,9 @@ class SequenceReplayBuffer:
         if state["slots"] != self.slots or state["obs"].shape[1:] != self.obs.shape[1:]:
             raise ValueError(f"replay checkpoint holds {state['slots']} slots of {state['obs'].shape[1:]}, "
                              f"this run has {self.slots} of {self.obs.shape[1:]}")
-        for k in self.FIELDS:
+        if ("actor_state" in state) != ("actor_state" in self.fields):
+            raise ValueError("replay checkpoint and this run differ in keeping the actor's states")
+        for k in self.fields:
             getattr(self, k)[:state["size"]] = state[k]
         self.pos, self.size, self.skip = state["pos"], state["size"], state["skip"].copy()
         self.rng.bit_generator.state = state["rng"]
@@ -101,7 +117,7 @@ class SequenceReplayBuffer:
         offset = first + (self.rng.random(batch_size) * span).astype(np.int64)
         t = (oldest + offset[None, :] + np.arange(length)[:, None]) % self.slots  # [length, batch]
         e = env[None, :]
-        out = {k: getattr(self, k)[t, e] for k in self.FIELDS}
+        out = {k: getattr(self, k)[t, e] for k in self.fields}
         return {k: torch.as_tensor(v, dtype=torch.float32, device=device) for k, v in out.items()}
 
 
@@ -121,10 +137,11 @@ def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
     return torch.maximum(after_burn_in, (start.cumsum(0) > 0).float())
 
 
-def unroll(core, x: torch.Tensor, starts: torch.Tensor, memory: bool = True, return_preact: bool = False):
-    """States [T, B, N] of a recurrent core over a window, from a zero state, zeroed at
+def unroll(core, x: torch.Tensor, starts: torch.Tensor, memory: bool = True, return_preact: bool = False,
+           h0: torch.Tensor | None = None):
+    """States [T, B, N] of a recurrent core over a window, from ``h0`` (default zero), zeroed at
     ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence)."""
-    h0 = x.new_zeros(x.shape[1], core.hidden_size)
+    h0 = x.new_zeros(x.shape[1], core.hidden_size) if h0 is None else h0
     out = core(x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact)
     return (out[0], out[2]) if return_preact else out[0]
 
@@ -137,3 +154,12 @@ def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = T
     h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
     s, _ = core(x_next.reshape(1, T * B, -1), h)
     return s.reshape(T, B, N)
+
+
+def actor_window(batch: dict, starts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """(starts, h0) for the actor cores' unrolls over a sampled window: from the actor's stored
+    state at the window's first step (zero there when it is an episode's first step) when the
+    batch carries states, else from zero with ``starts`` (core_starts) as every other core."""
+    if "actor_state" in batch:
+        return batch["start"], batch["actor_state"][0]
+    return starts, None

@@ -101,6 +101,24 @@ def test_evaluations_leave_training_alone(tmp_path, algo):
     assert json.load(open(os.path.join(run_dir, "eval.json")))["mean_return"] == pytest.approx(evals[-1][1], abs=1e-4)
 
 
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_stored_actor_states(tmp_path, algo):
+    """--actor-state stored keeps the actor's state entering every step in the replay buffer
+    (zero where an episode starts, the state the actor had otherwise) and survives a resume."""
+    res = run(algo, OFF_POLICY_TINY + ["--actor-state", "stored", "--eval-every", "0"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
+    replay = torch.load(os.path.join(run_dir, "checkpoint.pt"), weights_only=False)["replay"]
+    states, start = torch.as_tensor(replay["actor_state"]), torch.as_tensor(replay["start"])
+    assert states.shape == (1200, 1, 16)
+    assert states[start].abs().max() == 0 and states[~start].abs().amax(-1).min() > 0
+    if algo == "td3":
+        res = run(algo, ["--resume", run_dir, "--total-timesteps", "1400"], tmp_path)
+        assert res.returncode == 0, res.stderr[-3000:]
+        replay = torch.load(os.path.join(run_dir, "checkpoint.pt"), weights_only=False)["replay"]
+        assert replay["actor_state"].shape == (1400, 1, 16)
+
+
 def test_masked_task_and_no_memory(tmp_path):
     res = run("td3", OFF_POLICY_TINY + ["--env-id", "cleancrit/HalfCheetah-P-v5", "--no-memory"], tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -1,10 +1,11 @@
 """The sequence replay buffer: windows, episode boundaries, burn-in masks, eviction."""
 
 import numpy as np
+import pytest
 import torch
 
 import crit_core
-from cleancrit.replay import SequenceReplayBuffer, core_starts, loss_mask, step_from, unroll
+from cleancrit.replay import SequenceReplayBuffer, actor_window, core_starts, loss_mask, step_from, unroll
 
 
 def fill(rb, episode_lengths, num_envs=1, g=0, first_episode=0):
@@ -103,3 +104,39 @@ def test_state_dict_round_trip_continues_identically():
     fill(copy, [5], g=g, first_episode=4)
     a, b = rb.sample(32, 3), copy.sample(32, 3)
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_stored_actor_states_line_up_and_replay_the_acting_states():
+    """With state_size > 0 each step keeps the state the actor's core started it from; a window
+    unrolled from its first step's stored state (actor_window) reproduces, with unchanged
+    weights, exactly the states the actor had while acting, across episode starts."""
+    torch.manual_seed(0)
+    core = crit_core.ResidualRNN(2, 8, self_weight=-1.0).requires_grad_(False)
+    rb = SequenceReplayBuffer(1000, 2, (2,), 1, seed=0, state_size=8)
+    h, acting = torch.zeros(2, 8), []
+    start = np.ones(2, dtype=bool)
+    for g in range(120):
+        obs = torch.randn(2, 2)
+        reset = torch.as_tensor(start)
+        entering = (h * ~reset[:, None]).numpy()
+        s, h = core(obs[None], h, reset[None].float())
+        acting.append(s[0])
+        tag = np.array([2 * g, 2 * g + 1])  # the reward field names the step and the stream
+        rb.add(obs.numpy(), np.zeros((2, 1)), np.zeros((2, 1)), tag, obs.numpy(), np.zeros(2), start,
+               actor_state=entering)
+        start = np.array([g % 17 == 16, g % 23 == 22])  # episodes of 17 and 23 steps
+    acting = torch.stack(acting)  # [120, 2, 8]
+    b = rb.sample(64, 10)
+    starts, h0 = actor_window(b, core_starts(b["start"]))
+    replayed = unroll(core, b["obs"], starts, h0=h0)
+    tag = b["reward"].long()
+    expected = acting[tag // 2, tag % 2]
+    assert torch.allclose(replayed, expected, atol=1e-5)
+    # from zero instead (the default), the window's first steps differ unless an episode starts there
+    assert not torch.allclose(unroll(core, b["obs"], core_starts(b["start"])), expected, atol=1e-3)
+    # a buffer that keeps states refuses a step without one, and one that does not refuses one
+    with pytest.raises(ValueError, match="actor_state"):
+        rb.add(obs.numpy(), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros(2), obs.numpy(), np.zeros(2), start)
+    with pytest.raises(ValueError, match="actor_state"):
+        SequenceReplayBuffer(10, 1, (2,), 1).add(np.zeros((1, 2)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1),
+                                                 np.zeros((1, 2)), np.zeros(1), np.ones(1), actor_state=np.zeros((1, 8)))
