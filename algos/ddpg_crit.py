@@ -140,11 +140,13 @@ class Args:
     from the input (recurrence cut off)"""
     prev_action: bool = True
     """the cores also read the previous action (zero at an episode's start)"""
-    actor_state: Literal["recompute", "stored"] = "recompute"
-    """where the actor's state at a replay window's first step comes from: 'recompute' starts it
-    from zero (the burn-in warms it up); 'stored' from the state the actor had there when acting
-    (R2D2's stored state), so training also sees the states that long episodes reach; costs
-    4 N bytes per replay step (2 GB at N = 512 and 1M steps). The critics always recompute"""
+    actor_state: Literal["stored", "recompute"] = "stored"
+    """where the actor's state at a replay window's first step comes from: 'stored', the state
+    the actor had there when acting (R2D2's stored state, refreshed by the masked burn-in), so
+    training also sees the states that long episodes reach; 'recompute' starts it from zero,
+    which let the residual core's state grow unseen along 1000-step episodes and the policy
+    collapse (benchmarks/README.md). Costs 4 N bytes per replay step (2 GB at N = 512 and 1M
+    steps, in checkpoints too). The critics (tanh cores that settle) always recompute"""
 
     # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)

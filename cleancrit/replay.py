@@ -4,14 +4,15 @@ Each vector env writes its own stream of steps into a ring of ``capacity // num_
 so a stream holds whole episodes back to back, in time order. A training sample is a window of
 ``burn_in + seq_len`` consecutive steps of one stream.
 
-Hidden states are *recomputed* from zero at the window's first step by default: a stored
-state was produced by older weights (and the target networks never had one). The first
-``burn_in`` steps only warm the state up and are masked out of the losses (R2D2's burn-in).
-With ``state_size > 0`` the buffer also keeps the actor core's state entering every step (zero
-at an episode start), and the actor may start a window from it instead (R2D2's stored state,
-then the same masked burn-in). That matters for a core whose state keeps growing along an
-episode (a residual core with rho(I + dt W) > 1 and saturated units adds up to dt per step):
-a window recomputed from zero never shows training the states a long episode reaches.
+Hidden states at a window's first step: the critics' cores *recompute* theirs from zero (a
+tanh core forgets its start within a few steps). The first ``burn_in`` steps only warm the
+state up and are masked out of the losses (R2D2's burn-in). With ``state_size > 0`` the buffer
+also keeps the actor core's state entering every step (zero at an episode start), and the
+actor starts its windows from it (R2D2's stored state, stale by the weights' changes since,
+refreshed by the same masked burn-in; the target actor starts from it too). The scripts do
+this by default because the residual actor core's state can keep growing along an episode (a
+saturated unit adds up to dt per step): a window recomputed from zero never showed training
+the states a 1000-step episode reaches, and the policies collapsed.
 
 Episode boundaries: ``starts[t]`` marks the first step of an episode and the cores zero their
 state there, so nothing flows from one episode into the next; a step whose state was built from
