@@ -141,12 +141,8 @@ class Args:
     prev_action: bool = True
     """the cores also read the previous action (zero at an episode's start)"""
     actor_state: Literal["stored", "recompute"] = "stored"
-    """where the actor's state at a replay window's first step comes from: 'stored', the state
-    the actor had there when acting (R2D2's stored state, refreshed by the masked burn-in), so
-    training also sees the states that long episodes reach; 'recompute' starts it from zero,
-    which let the residual core's state grow unseen along 1000-step episodes and the policy
-    collapse (benchmarks/README.md). Costs 4 N bytes per replay step (2 GB at N = 512 and 1M
-    steps, in checkpoints too). The critics (tanh cores that settle) always recompute"""
+    """the actor's state at a replay window's start: the one it had there when acting ('stored',
+    4 N bytes per replay step), or zero ('recompute'); why: cleancrit/replay.py"""
 
     # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(default_factory=crit_core.CritConfig)

@@ -5,14 +5,15 @@ so a stream holds whole episodes back to back, in time order. A training sample 
 ``burn_in + seq_len`` consecutive steps of one stream.
 
 Hidden states at a window's first step: the critics' cores *recompute* theirs from zero (a
-tanh core forgets its start within a few steps). The first ``burn_in`` steps only warm the
-state up and are masked out of the losses (R2D2's burn-in). With ``state_size > 0`` the buffer
-also keeps the actor core's state entering every step (zero at an episode start), and the
-actor starts its windows from it (R2D2's stored state, stale by the weights' changes since,
-refreshed by the same masked burn-in; the target actor starts from it too). The scripts do
-this by default because the residual actor core's state can keep growing along an episode (a
-saturated unit adds up to dt per step): a window recomputed from zero never showed training
-the states a 1000-step episode reaches, and the policies collapsed.
+tanh core with its init's diagonal settles, tests/test_script_cores.py). The first
+``burn_in`` steps only warm the state up and are masked out of the losses (R2D2's burn-in).
+With ``state_size > 0`` the buffer also keeps the actor core's state entering every step
+(zero at an episode start), and the actor starts its windows from it (R2D2's stored state,
+stale by the weights' changes since, refreshed by the same masked burn-in; the target actor
+starts from it too; 4 N bytes a step, 2 GB at N = 512 and 1M steps, in checkpoints too). The
+scripts do this by default because the residual actor core's state can keep growing along an
+episode (a saturated unit adds up to dt per step): a window recomputed from zero never showed
+training the states a 1000-step episode reaches, and the policies collapsed.
 
 Episode boundaries: ``starts[t]`` marks the first step of an episode and the cores zero their
 state there, so nothing flows from one episode into the next; a step whose state was built from
