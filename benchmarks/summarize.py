@@ -4,7 +4,10 @@
 
 Runs with charts/eval_return (DDPG, TD3, SAC) get one more column: the first evaluation at or
 above the threshold, the evaluation at half the run (the latest at or before it), the last and
-the best (half: of the configured --total-timesteps).
+the best (half: of the configured --total-timesteps). `--at 10000 25000` adds, for each step, the
+latest evaluation at or before it and the mean of the last `window` episodes finished by then:
+
+    python benchmarks/summarize.py --pattern "runs/*_ip_*" --at 10000 25000 50000
 """
 
 import dataclasses
@@ -27,6 +30,8 @@ class Args:
     """episodes in the rolling mean"""
     success: bool = False
     """also report the success rate of the last 100 episodes (return > 0, as in MiniGrid)"""
+    at: tuple[int, ...] = ()
+    """steps at which to report the latest evaluation and the rolling mean (e.g. Fig. 8's 50%)"""
 
 
 def steps_to(returns, threshold, window):
@@ -35,6 +40,17 @@ def steps_to(returns, threshold, window):
         if i + 1 >= min(window, len(vals)) and vals[max(0, i + 1 - window):i + 1].mean() >= threshold:
             return returns[i].step
     return None
+
+
+def latest(scalars, step):
+    """The last logged value at or before `step`, or None."""
+    return max((e for e in scalars if e.step <= step), key=lambda e: e.step, default=None)
+
+
+def mean_at(returns, step, window):
+    """Mean of the last `window` episodic returns logged at or before `step`, or None."""
+    vals = [e.value for e in returns if e.step <= step][-window:]
+    return float(np.mean(vals)) if vals else None
 
 
 def main(args: Args):
@@ -75,13 +91,19 @@ def main(args: Args):
             if os.path.exists(f"{d}/config.json"):  # the configured length, also for an unfinished run
                 with open(f"{d}/config.json") as f:
                     total = json.load(f).get("total_timesteps", total)
-            half = max((e for e in ev if e.step <= total // 2), key=lambda e: e.step, default=None)
+            half = latest(ev, total // 2)
             half = "n/a" if half is None else f"{half.value:.1f} at {half.step}"
             evals = (f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
                      f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
                      f"best {max(e.value for e in ev):.1f} |")
+        at = ""
+        for step in args.at:
+            ev = latest(ea.Scalars("charts/eval_return"), step) if "charts/eval_return" in tags else None
+            m = mean_at(rets, step, args.window)
+            at += (f" at {step}: eval {'n/a' if ev is None else f'{ev.value:.1f} ({ev.step})'}, "
+                   f"mean-{args.window} {'n/a' if m is None else f'{m:.1f}'} |")
         print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
-              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}")
+              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}{at}")
 
 
 if __name__ == "__main__":
