@@ -19,6 +19,8 @@ import numpy as np
 import tyro
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cleancrit.report import Series, return_at
+
 
 @dataclasses.dataclass
 class Args:
@@ -42,15 +44,10 @@ def steps_to(returns, threshold, window):
     return None
 
 
-def latest(scalars, step):
-    """The last logged value at or before `step`, or None."""
-    return max((e for e in scalars if e.step <= step), key=lambda e: e.step, default=None)
-
-
-def mean_at(returns, step, window):
-    """Mean of the last `window` episodic returns logged at or before `step`, or None."""
-    vals = [e.value for e in returns if e.step <= step][-window:]
-    return float(np.mean(vals)) if vals else None
+def series(scalars):
+    """TensorBoard scalar events as cleancrit.report's Series, for its return_at."""
+    return Series(np.array([e.step for e in scalars]), np.array([e.value for e in scalars], dtype=float),
+                  np.array([e.wall_time for e in scalars]))
 
 
 def main(args: Args):
@@ -91,17 +88,19 @@ def main(args: Args):
             if os.path.exists(f"{d}/config.json"):  # the configured length, also for an unfinished run
                 with open(f"{d}/config.json") as f:
                     total = json.load(f).get("total_timesteps", total)
-            half = latest(ev, total // 2)
+            half = max((e for e in ev if e.step <= total // 2), key=lambda e: e.step, default=None)
             half = "n/a" if half is None else f"{half.value:.1f} at {half.step}"
             evals = (f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
                      f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
                      f"best {max(e.value for e in ev):.1f} |")
         at = ""
-        for step in args.at:
-            ev = latest(ea.Scalars("charts/eval_return"), step) if "charts/eval_return" in tags else None
-            m = mean_at(rets, step, args.window)
-            at += (f" at {step}: eval {'n/a' if ev is None else f'{ev.value:.1f} ({ev.step})'}, "
-                   f"mean-{args.window} {'n/a' if m is None else f'{m:.1f}'} |")
+        if args.at:  # the latest evaluation (a window of 1) and the rolling mean at each step
+            eval_at = (return_at(series(ea.Scalars("charts/eval_return")), args.at, 1)
+                       if "charts/eval_return" in tags else np.full(len(args.at), np.nan))
+            mean_at = return_at(series(rets), args.at, args.window)
+            for step, e, m in zip(args.at, eval_at, mean_at):
+                at += (f" at {step}: eval {'n/a' if np.isnan(e) else f'{e:.1f}'}, "
+                       f"mean-{args.window} {'n/a' if np.isnan(m) else f'{m:.1f}'} |")
         print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
               f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}{at}")
 
