@@ -12,11 +12,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 SEEDS=${SEEDS:-1-3}
 STEPS=${STEPS:-150000}
+RUNS_DIR=${RUNS_DIR:-runs}
 
 sweep() {  # sweep VARIANT SUFFIX [flags to every run...]
   local variant=$1 suffix=$2; shift 2
   python -m cleancrit.sweep --algos ppo --env-ids InvertedPendulum-v5 --variants "$variant" \
-    --seeds "$SEEDS" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 \
+    --seeds "$SEEDS" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
     --exp-suffix "_dr$suffix" -- "$@"
 }
 dose() {  # dose D: both lambdas equal to D
