@@ -1,49 +1,55 @@
 #!/usr/bin/env bash
 # The regularizer's dose-response on InvertedPendulum-v5 with recurrent PPO at the project
-# defaults, 150k steps: both lambdas equal to d, the shared Adam (Algorithm 1) unless a group
-# says otherwise. Two queues run side by side (one run, one thread each), through cleancrit.sweep,
-# so an interrupted queue continues where it stopped when started again.
+# defaults, 150k steps. Each group is one cleancrit.sweep over seeds (one run at a time, one
+# thread); `all` runs every group on seeds 1-5, two groups side by side. A sweep skips runs
+# that finished and resumes interrupted ones, so any command here can be rerun to continue.
 #
-#   bash benchmarks/dose_response.sh            # queues A and B, seeds 1-3
-#   SEEDS=4-5 bash benchmarks/dose_response.sh  # more seeds of the same grid
-#   bash benchmarks/dose_response.sh A          # one queue only
-#   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__ppo_*_dr*" --baseline ppo_vanilla_dr --out report/dose
+#   bash benchmarks/dose_response.sh all                 # the whole grid, seeds 1-5
+#   bash benchmarks/dose_response.sh d0.1 1-3            # one group, seeds 1-3
+#   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__ppo_*_dr*" \
+#       --baseline ppo_vanilla_dr --out report/dose
+#
+# Groups: vanilla; d<D> (both lambdas = D, shared Adam: the paper's Algorithm 1); default
+# (lambda_motif 30, lambda_crit 10); motif_d<D> / crit_d<D> (one term alone at dose D);
+# eq18_<G> (group G with the literal Eq. 18 gradient); sgd<S> (both lambdas 1, W stepped on
+# the regularizer alone by plain gradient descent with step size S, so the dose is linear in S).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SEEDS=${SEEDS:-1-3}
 STEPS=${STEPS:-150000}
 RUNS_DIR=${RUNS_DIR:-runs}
+DOSES="0.001 0.01 0.03 0.1 0.3 1"
+GROUPS_ALL="vanilla default $(for d in $DOSES; do printf 'd%s ' "$d"; done)motif_d0.03 crit_d0.03 motif_d1 crit_d1 eq18_default eq18_d0.1"
 
-sweep() {  # sweep VARIANT SUFFIX [flags to every run...]
-  local variant=$1 suffix=$2; shift 2
+sweep() {  # sweep SEEDS VARIANT SUFFIX [flags to every run...]
+  local seeds=$1 variant=$2 suffix=$3; shift 3
   python -m cleancrit.sweep --algos ppo --env-ids InvertedPendulum-v5 --variants "$variant" \
-    --seeds "$SEEDS" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
-    --exp-suffix "_dr$suffix" -- "$@"
-}
-dose() {  # dose D: both lambdas equal to D
-  sweep motif+criticality "_d$1" --lambda-motif "$1" --lambda-crit "$1"
+    --seeds "$seeds" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
+    --exp-suffix "_dr${suffix:+_$suffix}" -- "$@"
 }
 
-queue_A() {
-  sweep vanilla ""
-  dose 0.1
-  dose 1
-  dose 0.01
-  sweep motif "_motif_d1" --lambda-motif 1          # the two terms alone at d = 1 and d = 0.03
-  sweep motif "_motif_d0.03" --lambda-motif 0.03
-}
-queue_B() {
-  sweep motif+criticality "_default"                 # the defaults (lambda_motif 30, lambda_crit 10)
-  dose 0.3
-  dose 0.03
-  dose 0.001
-  sweep criticality "_crit_d1" --lambda-crit 1
-  sweep criticality "_crit_d0.03" --lambda-crit 0.03
+group() {  # group NAME SEEDS [extra flags]
+  local name=$1 seeds=$2; shift 2
+  case $name in
+    vanilla) sweep "$seeds" vanilla "" "$@" ;;
+    default) sweep "$seeds" motif+criticality default "$@" ;;
+    d*) sweep "$seeds" motif+criticality "$name" --lambda-motif "${name#d}" --lambda-crit "${name#d}" "$@" ;;
+    motif_d*) sweep "$seeds" motif "$name" --lambda-motif "${name#motif_d}" "$@" ;;
+    crit_d*) sweep "$seeds" criticality "$name" --lambda-crit "${name#crit_d}" "$@" ;;
+    eq18_*) local base=${name#eq18_}
+            if [ "$base" = default ]; then sweep "$seeds" motif+criticality "$name" --crit-grad eq18 "$@"
+            else sweep "$seeds" motif+criticality "$name" --lambda-motif "${base#d}" --lambda-crit "${base#d}" \
+                   --crit-grad eq18 "$@"; fi ;;
+    sgd*) sweep "$seeds" motif+criticality "$name" --lambda-motif 1 --lambda-crit 1 --reg-optimizer sgd \
+            --reg-sgd-lr "${name#sgd}" "$@" ;;
+    *) echo "unknown group $name" >&2; return 2 ;;
+  esac
 }
 
-case ${1:-both} in
-  A) queue_A ;;
-  B) queue_B ;;
-  both) queue_A & queue_B & wait ;;
-  *) echo "usage: $0 [A|B]" >&2; exit 2 ;;
-esac
+if [ "${1:-}" = all ]; then
+  printf '%s\n' $GROUPS_ALL | xargs -P 2 -I G bash "$0" G "${2:-1-5}"
+elif [ $# -ge 2 ]; then
+  group "$@"
+else
+  echo "usage: $0 all [SEEDS] | $0 GROUP SEEDS [flags]   (groups: $GROUPS_ALL sgd<S>)" >&2
+  exit 2
+fi
