@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 from torch import nn
@@ -33,6 +34,7 @@ MOTIF_IDS = (4, 5, 9, 10)
 
 INITS = ("default", "meanfield", "esn")
 CELLS = ("residual", "tanh")
+INPUT_INITS = ("fan_in", "rnn")
 
 
 # --------------------------------------------------------------------------------------
@@ -44,7 +46,8 @@ class ResidualRNN(nn.Module):
     ``cell="tanh"`` gives the plain ``h' = tanh(W h + U x + b)`` for comparison only.
     Inits (SPEC §1):
       * ``default``: PyTorch's RNN init for W and b, U(-1/sqrt(N), 1/sqrt(N)); the input
-        weights U(-1/sqrt(input_size), 1/sqrt(input_size)) as nn.Linear's (see below).
+        weights U(-1/sqrt(input_size), 1/sqrt(input_size)) as nn.Linear's
+        (``input_init="fan_in"``) or PyTorch's RNN init U(-1/sqrt(N), 1/sqrt(N)) (``"rnn"``).
       * ``meanfield``: W ~ N(0, g^2/N) with g = ``gain`` (1.0, the edge of chaos of a
         random tanh network); U and b as in ``default``.
       * ``esn``: echo state network. W and U random and frozen (only the heads train); W's
@@ -59,22 +62,24 @@ class ResidualRNN(nn.Module):
 
     def __init__(self, input_size: int, hidden_size: int = 512, *, dt: float = 1.0,
                  init: str = "default", cell: str = "residual", gain: float = 1.0,
-                 esn_radius: float = 1.0, self_weight: float | None = None):
+                 esn_radius: float = 1.0, self_weight: float | None = None, input_init: str = "fan_in"):
         super().__init__()
         if init not in INITS:
             raise ValueError(f"unknown init {init!r}; choose one of {INITS}")
         if cell not in CELLS:
             raise ValueError(f"unknown cell {cell!r}; choose one of {CELLS}")
+        if input_init not in INPUT_INITS:
+            raise ValueError(f"unknown input_init {input_init!r}; choose one of {INPUT_INITS}")
         if hidden_size < 3:
             raise ValueError(f"hidden_size must be >= 3 for three-node motifs, got {hidden_size}")
         self.input_size, self.hidden_size, self.dt, self.cell = input_size, hidden_size, dt, cell
         self.init = init
         bound = 1.0 / math.sqrt(hidden_size)
         self.weight_hh = nn.Parameter(torch.empty(hidden_size, hidden_size).uniform_(-bound, bound))
-        # Input weights scale with the fan-in, as nn.Linear's: PyTorch's RNN init (bound
-        # 1/sqrt(N)) makes the drive U x vanish for small observations (|U x| ~ 0.05 for a
-        # 4-d input at N = 512), and the policy then barely moves. W keeps the RNN init.
-        in_bound = 1.0 / math.sqrt(input_size)
+        # Input weights: 'fan_in' scales them with the fan-in, as nn.Linear's: PyTorch's RNN
+        # init ('rnn', bound 1/sqrt(N), the paper's core) makes the drive U x small for small
+        # observations (|U x| ~ 0.05 for a 4-d input at N = 512). W keeps the RNN init.
+        in_bound = 1.0 / math.sqrt(input_size if input_init == "fan_in" else hidden_size)
         self.weight_ih = nn.Parameter(torch.empty(hidden_size, input_size).uniform_(-in_bound, in_bound))
         self.bias = nn.Parameter(torch.empty(hidden_size).uniform_(-bound, bound))
         with torch.no_grad():
@@ -195,14 +200,26 @@ def pair_violation(W: torch.Tensor) -> torch.Tensor:
     return (W * W.T - torch.outer(d, d)) ** 2
 
 
-def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor):
-    """(L_crit, (Cri_4, Cri_5, Cri_9, Cri_10)) from motif_weights = W3 * M_k, [4, N, N]."""
+CRIT_GRADS = ("values", "eq18")
+
+
+def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor, form: str = "values"):
+    """(L_crit, (Cri_4, Cri_5, Cri_9, Cri_10)) from motif_weights = W3 * M_k, [4, N, N].
+
+    The two gradient forms of L_crit (docs/METHOD.md, "Two readings of Eq. 18"):
+      * ``eq18``: Eq. 18 read literally, ``sum_k Cri_k / C(N,3)``, differentiated through
+        everything: the violation Q and the motif weights. Besides moving weight values it can
+        lower the loss by removing violating motifs (the motif term pushes back).
+      * ``values``: the mean violation over motifs, ``sum_k Cri_k / sum_k Num_k``, with the
+        motif weights held constant. It moves each motif's weights towards
+        w_ij w_ji = w_ii w_jj only, and its size does not grow with N or with the motif count.
+    """
+    if form not in CRIT_GRADS:
+        raise ValueError(f"unknown crit_grad {form!r}; choose one of {CRIT_GRADS}")
     Q = pair_violation(W)
     cri = (Q * motif_weights).sum(dim=(1, 2))  # Eq. 18
-    # L_crit (SPEC §3 leaves the normalisation open): the mean violation over motifs,
-    # sum_k Cri_k / sum_k Num_k, with the motif weights held constant. Its gradient then
-    # moves each motif's weights towards w_ij w_ji = w_ii w_jj; it cannot lower the loss by
-    # deleting motifs (the motif structure is L_motif's job), and it does not grow with N.
+    if form == "eq18":
+        return cri.sum() / _num_triples(W.shape[0]), cri
     per_pair = motif_weights.detach().sum(dim=0)  # how many critical motifs each pair sits in
     loss = (Q * per_pair).sum() / per_pair.sum().clamp_min(1e-12)
     return loss, cri
@@ -214,12 +231,14 @@ def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) 
     return _crit_from_terms(W, W3 * M)[1]
 
 
-def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
-    """L_crit = sum_k Cri_k / sum_k Num_k, the mean squared Theorem-2 violation over the soft
-    critical motifs, differentiated through the weights' values only (motif weights held
-    constant). Zero iff w_ij w_ji = w_ii w_jj on every pair that sits in a motif."""
+def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2,
+                     form: str = "values") -> torch.Tensor:
+    """L_crit in one of its two forms (see ``_crit_from_terms``): ``values``, the mean squared
+    Theorem-2 violation over the soft critical motifs with the motif weights held constant, or
+    ``eq18``, sum_k Cri_k / C(N,3) through everything. Both are zero iff w_ij w_ji = w_ii w_jj on
+    every pair that sits in a motif."""
     W3, M = _pair_masks_and_paths(W, amp, bias)
-    return _crit_from_terms(W, W3 * M)[0]
+    return _crit_from_terms(W, W3 * M, form)[0]
 
 
 @dataclass
@@ -240,11 +259,23 @@ class CritConfig:
     """gain of the soft-adjacency sigmoid (Eq. 15)"""
     motif_bias: float = 5e-2
     """|w| threshold for an edge in the soft adjacency (Eq. 15)"""
+    crit_grad: Literal["values", "eq18"] = "values"
+    """L_crit's form: 'eq18' is Eq. 18 read literally (sum_k Cri_k / C(N,3), gradient through
+    the violation and the motif weights); 'values' is the mean violation over motifs with the
+    motif weights held constant (moves weight values only). docs/METHOD.md compares them"""
     reg_every: int = 10
-    """apply the regularizer every k-th minibatch with its weight scaled by k (lazy
-    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch; one
-    call (four N x N products and their backward) takes about 60 ms at N = 512 on one CPU
-    thread, several recurrent minibatches' worth. Each algorithm sets its own default"""
+    """apply the regularizer every k-th RL optimiser step with its weight scaled by k (lazy
+    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch, and
+    one call (four N x N products and their backward) costs several recurrent minibatches'
+    worth at N = 512 on a CPU. Each algorithm sets its own default"""
+    reg_optimizer: Literal["shared", "separate", "sgd"] = "shared"
+    """how the regularizer moves W. 'shared': its gradient joins the RL gradient in the RL
+    optimiser's Adam step (Algorithm 1); Adam normalises each weight's step, so where the
+    regularizer's gradient dominates, W moves at the full learning rate whatever the lambdas.
+    'separate': its own Adam on W after the RL step. 'sgd': a plain gradient step on the
+    regularizer alone after the RL step, with step size --reg-sgd-lr, so the dose is linear"""
+    reg_sgd_lr: float = 1e-3
+    """step size of --reg-optimizer sgd (W -= reg_sgd_lr * reg_every * grad of the regularizer)"""
 
 
 def variant_name(cfg: CritConfig) -> str:
@@ -265,6 +296,12 @@ def validate_config(cfg: CritConfig) -> None:
         raise ValueError("motif_amp and motif_bias must be > 0")
     if not 0.0 <= cfg.motif_target <= 1.0:
         raise ValueError(f"motif_target is a proportion in [0, 1], got {cfg.motif_target}")
+    if cfg.crit_grad not in CRIT_GRADS:
+        raise ValueError(f"crit_grad must be one of {CRIT_GRADS}, got {cfg.crit_grad!r}")
+    if cfg.reg_optimizer not in REG_OPTIMIZERS:
+        raise ValueError(f"reg_optimizer must be one of {REG_OPTIMIZERS}, got {cfg.reg_optimizer!r}")
+    if not cfg.reg_sgd_lr > 0:
+        raise ValueError(f"reg_sgd_lr must be > 0, got {cfg.reg_sgd_lr}")
 
 
 def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
@@ -273,18 +310,72 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     Returns (loss, stats): loss = scale * (lambda_motif * L_motif + lambda_crit * L_crit)
     (scale = k for lazy regularization); stats holds tensors (detached) for logging:
     ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
-    ``mean_violation`` = sum_k Cri_k / sum_k Num_k (equal to L_crit's value)."""
+    ``mean_violation`` = sum_k Cri_k / sum_k Num_k (L_crit's value in the 'values' form)."""
     W3, M = _pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
     motif_weights = W3 * M
     counts = motif_weights.sum(dim=(1, 2))
     props = _proportions_from_counts(counts, W.shape[0])
     l_motif = ((props - cfg.motif_target) ** 2).sum()
-    l_crit, cri = _crit_from_terms(W, motif_weights)
+    l_crit, cri = _crit_from_terms(W, motif_weights, cfg.crit_grad)
     loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
     stats = {"proportions": props.detach(), "counts": counts.detach(),
              "motif_loss": l_motif.detach(), "criticality_loss": l_crit.detach(),
              "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach()}
     return loss, stats
+
+
+REG_OPTIMIZERS = ("shared", "separate", "sgd")
+PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
+"""The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
+init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md, Deviations)."""
+PAPER_REG = dict(reg_every=1, crit_grad="eq18")
+"""The paper's regularizer: Eq. 18 read literally, on every RL optimiser step (Algorithm 1)."""
+
+
+class Regularizer:
+    """Algorithm 1's extra term on one core's W, applied with the optimiser ``cfg`` names.
+
+    In the training loop, after the RL loss's backward (and its gradient clipping: clipping the
+    sum would shrink the RL gradient whenever the regularizer is large)::
+
+        reg.before_step(n)    # 'shared': adds the regularizer's gradient to W.grad
+        rl_optimizer.step()
+        reg.after_step(n)     # 'separate', 'sgd': a step of W on the regularizer alone
+
+    ``n`` counts the RL optimiser's steps; the term applies on every ``reg_every``-th with its
+    weight scaled by ``reg_every``. ``stats`` holds the last call's statistics (None before).
+    ``optimizer`` is the regularizer's own optimiser (None for 'shared'), for checkpoints.
+    """
+
+    def __init__(self, W: nn.Parameter, cfg: CritConfig, lr: float):
+        self.W, self.cfg = W, cfg
+        self.active = cfg.crit and W.requires_grad
+        self.optimizer = None
+        if self.active and cfg.reg_optimizer == "separate":
+            self.optimizer = torch.optim.Adam([W], lr=lr, eps=1e-5)
+        elif self.active and cfg.reg_optimizer == "sgd":
+            self.optimizer = torch.optim.SGD([W], lr=cfg.reg_sgd_lr)
+        self.stats = None
+
+    def _due(self, n: int) -> bool:
+        return self.active and n % self.cfg.reg_every == 0
+
+    def _backward(self, n: int) -> None:
+        loss, self.stats = regularizer(self.W, self.cfg, scale=self.cfg.reg_every)
+        if not torch.isfinite(loss):
+            raise FloatingPointError(f"regularizer loss is {loss.item()} at optimiser step {n}")
+        loss.backward()
+
+    def before_step(self, n: int) -> None:
+        if self.optimizer is None and self._due(n):
+            self._backward(n)
+
+    def after_step(self, n: int) -> None:
+        if self.optimizer is not None and self._due(n):
+            self.W.grad = None
+            self._backward(n)
+            self.optimizer.step()
+            self.W.grad = None
 
 
 # --------------------------------------------------------------------------------------
@@ -339,7 +430,8 @@ def motif_scatter(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2,
     """Fig. 5 data: for every mutual pair (i<j, hardened) that sits in at least one critical
     motif, (w_ij w_ji, w_ii w_jj). At most ``max_points`` pairs, evenly subsampled."""
     W3, M = _pair_masks_and_paths(W.detach(), amp, bias)
-    in_motif = (W3 > 0.5) & (M.sum(0) > 0.5)
+    paths = M.sum(0)  # M_k[i, j] counts motifs whose third node attaches at i; M_k[j, i] at j
+    in_motif = (W3 > 0.5) & (paths + paths.T > 0.5)
     i, j = torch.nonzero(torch.triu(in_motif, diagonal=1), as_tuple=True)
     if len(i) > max_points:
         keep = torch.linspace(0, len(i) - 1, max_points).long()

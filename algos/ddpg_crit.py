@@ -77,8 +77,9 @@ class Args:
     --diag-every, --threads, --cuda and --save-model may be given"""
     preset: str = "default"
     """'default' or 'paper': the paper's settings (Section 5.1: lr 3e-5, batch 64, episode limit
-    10,000; DDPG: Polyak 0.995, gamma 0.99, Gaussian action noise 0.1); explicit flags still
-    override it"""
+    10,000, Polyak 0.995, gamma 0.99, Gaussian action noise 0.1 as for its DDPG) and its core
+    and regularizer (PyTorch's RNN init for W and U, no self-weight override, dt = 1, Eq. 18
+    read literally, on every actor update); explicit flags still override it"""
 
     # Algorithm
     env_id: str = "InvertedPendulum-v5"
@@ -135,6 +136,9 @@ class Args:
     self_weight: float | None = -1.0
     """W's diagonal w_ii of every residual core starts at this value (None: keep the init's);
     plain tanh cores (the critics' by default) keep the init's diagonal; see ppo_crit.py"""
+    input_init: Literal["fan_in", "rnn"] = "fan_in"
+    """the cores' input weights U: 'fan_in' U(-1/sqrt(input dim), +) as nn.Linear's, or 'rnn',
+    PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""
     memory: bool = True
     """--no-memory zeroes every core's state before each step and drops the previous action
     from the input (recurrence cut off)"""
@@ -161,7 +165,8 @@ class Args:
 MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "log_every", "diag_every", "threads", "cuda",
                         "save_model", "eval_every", "eval_episodes")
 PRESETS = {"paper": dict(learning_rate=3e-5, batch_size=64, tau=0.005, gamma=0.99, exploration_noise=0.1,
-                         max_episode_steps=10_000)}
+                         max_episode_steps=10_000, **crit_core.PAPER_CORE,
+                         reg=crit_core.CritConfig(**crit_core.PAPER_REG))}
 
 
 def parse_args() -> tuple[Args, dict | None]:
@@ -198,6 +203,7 @@ class Actor(nn.Module):
         super().__init__()
         self.core = crit_core.ResidualRNN(in_dim, args.hidden_size, dt=args.dt, init=args.init,
                                           cell=args.cell,
+                                          input_init=args.input_init,
                                           self_weight=args.self_weight if args.cell == "residual" else None)
         self.head = nn.Linear(args.hidden_size, action_space.shape[0])
         self.register_buffer("scale", torch.tensor((action_space.high - action_space.low) / 2, dtype=torch.float32))
@@ -214,6 +220,7 @@ class Critic(nn.Module):
         super().__init__()
         n = args.critic_hidden_size or args.hidden_size
         self.core = crit_core.ResidualRNN(in_dim, n, dt=args.dt, cell=args.critic_cell,
+                                          input_init=args.input_init,
                                           self_weight=args.self_weight if args.critic_cell == "residual" else None)
         m = args.q_hidden_size
         self.q = nn.Sequential(nn.Linear(n + action_dim, m), nn.ReLU(), nn.Linear(m, m), nn.ReLU(), nn.Linear(m, 1))
@@ -329,6 +336,10 @@ def train(args: Args, resume: dict | None = None):
     window = args.burn_in + args.seq_len
     nets = dict(actor=actor, qf1=qf1, actor_target=actor_target, qf1_target=qf1_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer)
+    # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
+    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate)
+    if reg.optimizer:
+        optimizers["reg"] = reg.optimizer
     if resume:
         set_env_state(envs, resume["env_state"])  # (no normalisation here: checks it is absent)
         for name, net in nets.items():
@@ -359,7 +370,7 @@ def train(args: Args, resume: dict | None = None):
     global_step = resume["global_step"] if resume else 0
     num_updates = resume["num_updates"] if resume else 0
     next_log, next_diag = (resume["next_log"], resume["next_diag"]) if resume else (args.log_every, 0)
-    reg_stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
+    reg.stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
     recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
     wall_before = resume["wall_time_s"] if resume else 0.0  # training time of earlier sessions
     # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
@@ -392,7 +403,7 @@ def train(args: Args, resume: dict | None = None):
             "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
             "replay": rb.state_dict(), "warmup_rng": warmup_rng.bit_generator.state,
             "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(recent_returns),
-            "diag": diag, "reg_stats": reg_stats, "wall_time_s": wall_before + time.time() - start_time},
+            "diag": diag, "reg_stats": reg.stats, "wall_time_s": wall_before + time.time() - start_time},
             writer=writer)
         return global_step
 
@@ -480,14 +491,9 @@ def train(args: Args, resume: dict | None = None):
                 raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
             actor_optimizer.zero_grad()
             actor_loss.backward()
-            # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit,
-            # every reg_every-th actor update with weight x reg_every (lazy regularization)
-            if args.reg.crit and actor.core.W.requires_grad and num_updates % args.reg.reg_every == 0:
-                reg_loss, reg_stats = crit_core.regularizer(actor.core.W, args.reg, scale=args.reg.reg_every)
-                if not torch.isfinite(reg_loss):
-                    raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
-                reg_loss.backward()
+            reg.before_step(num_updates)  # Algorithm 1 (see crit_core.Regularizer)
             actor_optimizer.step()
+            reg.after_step(num_updates)
             with torch.no_grad():
                 for net, tgt in ((actor, actor_target), (qf1, qf1_target)):
                     for p, tp in zip(net.parameters(), tgt.parameters()):
@@ -501,8 +507,8 @@ def train(args: Args, resume: dict | None = None):
                 writer.add_scalar("losses/qf1_values", (q1 * weight).sum().item(), global_step)
                 writer.add_scalar("losses/qf1_loss", qf1_loss.item(), global_step)
                 writer.add_scalar("losses/actor_loss", actor_loss.item(), global_step)
-                if reg_stats is not None:
-                    for k, v in crit_core.regularizer_scalars(reg_stats).items():
+                if reg.stats is not None:
+                    for k, v in crit_core.regularizer_scalars(reg.stats).items():
                         writer.add_scalar(f"crit/{k}", v, global_step)
                 sps = int((global_step - session_start_step) / (time.time() - start_time))
                 writer.add_scalar("charts/SPS", sps, global_step)

@@ -71,8 +71,10 @@ class Args:
     total), --checkpoint-every, --diag-every, --threads, --cuda and --save-model may be given"""
     preset: str = "default"
     """'default' or 'paper': the paper's Section 5.1 settings (lr 3e-5, 2048-step rollout from
-    one env, 1 epoch, minibatch 64, gamma 0.98, GAE lambda 0.98, episode limit 10,000); flags
-    given on the command line still override it"""
+    one env, 1 epoch, minibatch 64, gamma 0.98, GAE lambda 0.98, episode limit 10,000) and its
+    core and regularizer (PyTorch's RNN init for W and U, no self-weight override, dt = 1,
+    Eq. 18 read literally, applied on every minibatch); flags given on the command line still
+    override it"""
 
     # Algorithm
     env_id: str = "InvertedPendulum-v5"
@@ -143,6 +145,9 @@ class Args:
     that slowed their learning"""
     readout: Literal["state", "update"] = "state"
     """what the heads read: the state h[t], or the bounded update tanh(W h + U x + b)"""
+    input_init: Literal["fan_in", "rnn"] = "fan_in"
+    """the cores' input weights U: 'fan_in' U(-1/sqrt(obs dim), +) as nn.Linear's, or 'rnn',
+    PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""
     memory: bool = True
     """--no-memory resets the hidden state every step (recurrence cut off, for ablations)"""
 
@@ -150,11 +155,7 @@ class Args:
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(
         default_factory=lambda: crit_core.CritConfig(reg_every=40))
     """criticality regularizer; reg_every counts minibatches (40: 4 calls per update of 160
-    minibatches, 2-4% of the run's time at N = 512 on one CPU thread)"""
-    reg_optimizer: Literal["shared", "separate"] = "shared"
-    """'shared': the regularizer's gradient joins PPO's in one Adam step (Algorithm 1).
-    'separate' (experimental): it gets its own Adam on W, so Adam's per-weight normalisation
-    of the policy gradient is not swamped by the regularizer's gradient"""
+    minibatches)"""
     diag_every: int = 10
     """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
 
@@ -162,7 +163,8 @@ class Args:
 MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "diag_every", "threads", "cuda", "save_model")
 PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, update_epochs=1,
                          num_minibatches=32, gamma=0.98, gae_lambda=0.98, clip_coef=0.2,
-                         max_episode_steps=10_000)}
+                         max_episode_steps=10_000, **crit_core.PAPER_CORE,
+                         reg=crit_core.CritConfig(**crit_core.PAPER_REG))}
 
 
 def parse_args() -> tuple[Args, dict | None]:
@@ -227,7 +229,8 @@ class Encoder(nn.Module):
 
 def core_settings(args: Args, cell: str) -> dict:
     """A core's init settings; the self-weight goes to residual cells only (see --self-weight)."""
-    return dict(dt=args.dt, init=args.init, self_weight=args.self_weight if cell == "residual" else None)
+    return dict(dt=args.dt, init=args.init, input_init=args.input_init,
+                self_weight=args.self_weight if cell == "residual" else None)
 
 
 class Agent(nn.Module):
@@ -273,15 +276,6 @@ class Agent(nn.Module):
 
     def value(self, critic_states):
         return self.critic_head(critic_states).squeeze(-1)
-
-
-def regularizer_backward(agent, args, global_step):
-    """Backpropagate the regularizer into the actor core's W; return its statistics."""
-    reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg, scale=args.reg.reg_every)
-    if not torch.isfinite(reg_loss):
-        raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
-    reg_loss.backward()
-    return reg_stats
 
 
 def log_diagnostics(writer, agent, args, step, rollout=None):
@@ -368,10 +362,9 @@ def train(args: Args, resume: dict | None = None):
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad],
                                  lr=args.learning_rate, eps=1e-5)
-    optimizers = [optimizer]
-    if args.reg_optimizer == "separate" and args.reg.crit and agent.actor_core.W.requires_grad:
-        reg_optimizer = torch.optim.Adam([agent.actor_core.W], lr=args.learning_rate, eps=1e-5)
-        optimizers.append(reg_optimizer)
+    # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
+    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate)
+    optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])
 
     if resume:  # before the envs' first reset, which normalises with these statistics
         set_env_state(envs, resume["env_state"])
@@ -415,7 +408,6 @@ def train(args: Args, resume: dict | None = None):
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
-    reg_stats = None
     if resume:
         diag = resume["diag"]
         set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
@@ -441,7 +433,7 @@ def train(args: Args, resume: dict | None = None):
         for update in range(first_update, num_updates + 1):
             if args.anneal_lr:
                 for opt in optimizers:
-                    opt.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * args.learning_rate
+                    opt.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * opt.defaults["lr"]
 
             for step in range(T):
                 global_step += E
@@ -545,19 +537,9 @@ def train(args: Args, resume: dict | None = None):
                     grad_norm = nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
                     if not torch.isfinite(grad_norm):
                         raise FloatingPointError(f"PPO gradient norm is {grad_norm.item()} at step {global_step}")
-                    # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit, on the
-                    # actor's core; every reg_every-th minibatch with weight x reg_every (lazy).
-                    # Its gradient is added after PPO's gradient clipping: clipping the sum
-                    # would shrink the policy gradient whenever the regularizer is large.
-                    regularize_now = args.reg.crit and agent.actor_core.W.requires_grad and \
-                        minibatch_count % args.reg.reg_every == 0
-                    if regularize_now and args.reg_optimizer == "shared":
-                        reg_stats = regularizer_backward(agent, args, global_step)
+                    reg.before_step(minibatch_count)  # after clipping: see crit_core.Regularizer
                     optimizer.step()
-                    if regularize_now and args.reg_optimizer == "separate":
-                        reg_optimizer.zero_grad()
-                        reg_stats = regularizer_backward(agent, args, global_step)
-                        reg_optimizer.step()
+                    reg.after_step(minibatch_count)
                     minibatch_count += 1
                 if args.target_kl is not None and approx_kl > args.target_kl:
                     break
@@ -574,8 +556,8 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if reg_stats is not None:
-                for k, v in crit_core.regularizer_scalars(reg_stats).items():
+            if reg.stats is not None:
+                for k, v in crit_core.regularizer_scalars(reg.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             sps = int((global_step - session_start_step) / (time.time() - start_time))
             writer.add_scalar("charts/SPS", sps, global_step)

@@ -72,8 +72,9 @@ class Args:
     total), --checkpoint-every, --diag-every, --threads, --cuda and --save-model may be given"""
     preset: str = "default"
     """'default' or 'paper': the paper's settings (Section 5.1: lr 3e-5, 2048-step rollout from
-    one env, episode limit 10,000; VPG: gamma 0.98); flags given on the command line still
-    override it"""
+    one env, episode limit 10,000; VPG: gamma 0.98) and its core and regularizer (PyTorch's RNN
+    init for W and U, no self-weight override, dt = 1, Eq. 18 read literally, on every policy
+    step); flags given on the command line still override it"""
 
     # Algorithm
     env_id: str = "InvertedPendulum-v5"
@@ -135,6 +136,9 @@ class Args:
     (rho(I + W) ~ 1.59) and PPO barely learns. Plain tanh cores keep the init's diagonal: there
     w_ii = -1 makes each unit's state flip sign every step (h' ~ tanh(-h + ...)), a ringing
     that slowed their learning"""
+    input_init: Literal["fan_in", "rnn"] = "fan_in"
+    """the cores' input weights U: 'fan_in' U(-1/sqrt(obs dim), +) as nn.Linear's, or 'rnn',
+    PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""
     memory: bool = True
     """--no-memory resets the hidden state every step (recurrence cut off, for ablations)"""
 
@@ -148,7 +152,8 @@ class Args:
 
 MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "diag_every", "threads", "cuda", "save_model")
 PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, gamma=0.98,
-                         max_episode_steps=10_000)}
+                         max_episode_steps=10_000, **crit_core.PAPER_CORE,
+                         reg=crit_core.CritConfig(**crit_core.PAPER_REG))}
 
 
 def parse_args() -> tuple[Args, dict | None]:
@@ -213,7 +218,8 @@ class Encoder(nn.Module):
 
 def core_settings(args: Args, cell: str) -> dict:
     """A core's init settings; the self-weight goes to residual cells only (see --self-weight)."""
-    return dict(dt=args.dt, init=args.init, self_weight=args.self_weight if cell == "residual" else None)
+    return dict(dt=args.dt, init=args.init, input_init=args.input_init,
+                self_weight=args.self_weight if cell == "residual" else None)
 
 
 class Agent(nn.Module):
@@ -257,15 +263,6 @@ class Agent(nn.Module):
 
     def value(self, critic_states):
         return self.critic_head(critic_states).squeeze(-1)
-
-
-def regularizer_backward(agent, args, global_step):
-    """Backpropagate the regularizer into the actor core's W; return its statistics."""
-    reg_loss, reg_stats = crit_core.regularizer(agent.actor_core.W, args.reg, scale=args.reg.reg_every)
-    if not torch.isfinite(reg_loss):
-        raise FloatingPointError(f"regularizer loss is {reg_loss.item()} at step {global_step}")
-    reg_loss.backward()
-    return reg_stats
 
 
 def log_diagnostics(writer, agent, args, step, rollout=None):
@@ -356,6 +353,10 @@ def train(args: Args, resume: dict | None = None):
     pi_optimizer = torch.optim.Adam(pi_params, lr=args.learning_rate, eps=1e-5)
     vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5)
     optimizers = {"pi": pi_optimizer, "vf": vf_optimizer}
+    # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's core
+    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate)
+    if reg.optimizer:
+        optimizers["reg"] = reg.optimizer
 
     if resume:  # before the envs' first reset, which normalises with these statistics
         set_env_state(envs, resume["env_state"])
@@ -399,7 +400,6 @@ def train(args: Args, resume: dict | None = None):
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
-    reg_stats = None
     if resume:
         diag = resume["diag"]
         set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
@@ -427,6 +427,8 @@ def train(args: Args, resume: dict | None = None):
                 frac = 1.0 - (update - 1.0) / num_updates
                 pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
                 vf_optimizer.param_groups[0]["lr"] = frac * args.vf_learning_rate
+                if reg.optimizer:
+                    reg.optimizer.param_groups[0]["lr"] = frac * reg.optimizer.defaults["lr"]
 
             for step in range(T):
                 global_step += E
@@ -504,11 +506,9 @@ def train(args: Args, resume: dict | None = None):
             pi_optimizer.zero_grad()
             pg_loss.backward()
             nn.utils.clip_grad_norm_(pi_params, args.max_grad_norm)
-            # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's
-            # core, added after clipping (clipping the sum would shrink the policy gradient)
-            if args.reg.crit and agent.actor_core.W.requires_grad and update % args.reg.reg_every == 0:
-                reg_stats = regularizer_backward(agent, args, global_step)
+            reg.before_step(update)  # after clipping: see crit_core.Regularizer
             pi_optimizer.step()
+            reg.after_step(update)
             with torch.no_grad():
                 approx_kl = ((newlogprob - agent.log_prob(agent.dist(agent.features(
                     agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]), b_actions)).mean())
@@ -540,8 +540,8 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if reg_stats is not None:
-                for k, v in crit_core.regularizer_scalars(reg_stats).items():
+            if reg.stats is not None:
+                for k, v in crit_core.regularizer_scalars(reg.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             sps = int((global_step - session_start_step) / (time.time() - start_time))
             writer.add_scalar("charts/SPS", sps, global_step)

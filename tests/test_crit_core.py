@@ -204,6 +204,10 @@ def test_inits():
         cc.ResidualRNN(3, 64, init="esn", esn_radius=0.9)  # rho(I + dt W) > 1 without a leak
     with pytest.raises(ValueError, match="unknown init"):
         cc.ResidualRNN(3, N, init="orthogonalish")
+    # input weights: nn.Linear's fan-in bound, or PyTorch's RNN init (the paper's), 1/sqrt(N)
+    fan_in, rnn = cc.ResidualRNN(4, N).weight_ih, cc.ResidualRNN(4, N, input_init="rnn").weight_ih
+    assert 0.45 < fan_in.abs().max().item() <= 0.5
+    assert 0.9 / math.sqrt(N) < rnn.abs().max().item() <= 1 / math.sqrt(N)
 
 
 def test_scatter_and_diagnostics():
@@ -222,3 +226,187 @@ def test_variant_names():
     assert cc.variant_name(cc.CritConfig(crit=True)) == "motif+criticality"
     assert cc.variant_name(cc.CritConfig(crit=True, lambda_crit=0)) == "motif"
     assert cc.variant_name(cc.CritConfig(crit=True, lambda_motif=0)) == "criticality"
+
+
+# ---------------------------------------------------------------------------------------------
+# Criticality terms, both L_crit forms, the lazy scale and the spectral diagnostics against
+# independent oracles: an enumeration of ordered triples, and matrices of known spectrum.
+
+def brute_force_criticality(W):
+    """(Num_k, Cri_k) for k = 4, 5, 9, 10 by enumerating ordered triples (i, j, c) of a hardened
+    adjacency (edge i->j where |w_ij| > 0.05): i<->j is the mutual pair, c the third node, and
+    Cri adds the pair's Theorem-2 violation (w_ij w_ji - w_ii w_jj)^2 once per motif."""
+    N = W.shape[0]
+    a = (W.abs() > 0.05).numpy() & ~np.eye(N, dtype=bool)
+    w = W.numpy()
+    num, cri = np.zeros(4), np.zeros(4)
+    for i, j, c in itertools.permutations(range(N), 3):
+        if not (a[i, j] and a[j, i]):
+            continue
+        only_ic, only_ci = a[i, c] and not a[c, i], a[c, i] and not a[i, c]
+        only_jc, only_cj = a[j, c] and not a[c, j], a[c, j] and not a[j, c]
+        none_jc = not a[j, c] and not a[c, j]
+        motifs = (only_ic and none_jc,  # 4: i->c, j-c empty (111U)
+                  only_ci and none_jc,  # 5: c->i, j-c empty (111D)
+                  only_ic and only_jc,  # 9: i->c, j->c (120U)
+                  only_ci and only_cj)  # 10: c->i, c->j (120D)
+        violation = (w[i, j] * w[j, i] - w[i, i] * w[j, j]) ** 2
+        for k, present in enumerate(motifs):
+            num[k] += present
+            cri[k] += present * violation
+    return num, cri
+
+
+def weights_with_self_loops(N, density, seed):
+    W = random_weights(N, density, seed)
+    W.diagonal().copy_(-0.1 - 0.5 * torch.rand(N, generator=torch.Generator().manual_seed(seed), dtype=W.dtype))
+    return W
+
+
+@pytest.mark.parametrize("N,density,seed", [(8, 0.5, 11), (11, 0.4, 10), (12, 0.35, 10)])
+def test_criticality_terms_and_both_forms_match_brute_force(N, density, seed):
+    W = weights_with_self_loops(N, density, seed)
+    hard = dict(amp=1e6)
+    num, cri = brute_force_criticality(W)
+    assert (num > 0).all(), "every motif must occur for the test to mean something"
+    np.testing.assert_allclose(cc.motif_counts(W, **hard).numpy(), num, atol=1e-6)
+    np.testing.assert_allclose(cc.criticality_terms(W, **hard).numpy(), cri, rtol=1e-9, atol=1e-12)
+    c3 = math.comb(N, 3)
+    assert cc.criticality_loss(W, **hard, form="eq18").item() == pytest.approx(cri.sum() / c3, rel=1e-9)
+    assert cc.criticality_loss(W, **hard, form="values").item() == pytest.approx(cri.sum() / num.sum(), rel=1e-9)
+    cfg = cc.CritConfig(crit=True, motif_amp=1e6)
+    _, stats = cc.regularizer(W, cfg)
+    assert stats["mean_violation"].item() == pytest.approx(cri.sum() / num.sum(), rel=1e-9)
+    for form in cc.CRIT_GRADS:  # the regularizer's criticality term is the chosen form
+        _, stats = cc.regularizer(W, cc.CritConfig(crit=True, motif_amp=1e6, crit_grad=form))
+        expected = cri.sum() / (c3 if form == "eq18" else num.sum())
+        assert stats["criticality_loss"].item() == pytest.approx(expected, rel=1e-9)
+
+
+def test_gradcheck_both_crit_forms():
+    W = (0.3 * torch.randn(6, 6, dtype=torch.float64, generator=torch.Generator().manual_seed(3))).requires_grad_()
+    kw = dict(amp=20.0, bias=0.3)
+    # eq18 is differentiated through everything: its gradient is the full one. (The values
+    # form's gradient, with the motif weights frozen, is checked in test_gradcheck_float64.)
+    assert torch.autograd.gradcheck(lambda w: cc.criticality_loss(w, **kw, form="eq18"), (W,))
+    cfg = cc.CritConfig(crit=True, lambda_motif=0.5, crit_grad="eq18", motif_amp=20.0, motif_bias=0.3)
+    assert torch.autograd.gradcheck(lambda w: cc.regularizer(w, cfg)[0], (W,))
+    # eq18 differentiates through the motif weights too: its gradient is not the values form's
+    # (the violation alone) rescaled
+    (g18,) = torch.autograd.grad(cc.criticality_loss(W, **kw, form="eq18"), W)
+    (gv,) = torch.autograd.grad(cc.criticality_loss(W, **kw, form="values"), W)
+    ratio = cc.motif_counts(W, **kw).sum().item() / math.comb(6, 3)
+    assert (g18 - ratio * gv).abs().max() > 1e-3 * g18.abs().max()
+
+
+def test_lazy_scale_is_exact():
+    W = weights_with_self_loops(20, 0.4, 13).requires_grad_()
+    cfg = cc.CritConfig(crit=True, lambda_motif=2.0, lambda_crit=3.0)
+    loss1, stats1 = cc.regularizer(W, cfg)
+    loss7, stats7 = cc.regularizer(W, cfg, scale=7.0)
+    assert loss7.item() == pytest.approx(7.0 * loss1.item(), rel=1e-12)
+    expected = 2.0 * stats1["motif_loss"] + 3.0 * stats1["criticality_loss"]
+    assert loss1.item() == pytest.approx(expected.item(), rel=1e-12)
+    (g1,) = torch.autograd.grad(loss1, W)
+    (g7,) = torch.autograd.grad(loss7, W)
+    torch.testing.assert_close(g7, 7.0 * g1)
+    torch.testing.assert_close(stats7["proportions"], stats1["proportions"])  # statistics unscaled
+
+
+def matrix_with_spectrum(seed=0):
+    """A non-normal 6x6 real matrix with eigenvalues -0.5, 0.3, 0.1 +- 1.2i, -0.7 +- 0.4i."""
+    blocks = torch.zeros(6, 6, dtype=torch.float64)
+    blocks[0, 0], blocks[1, 1] = -0.5, 0.3
+    for k, (re, im) in ((2, (0.1, 1.2)), (4, (-0.7, 0.4))):
+        blocks[k:k + 2, k:k + 2] = torch.tensor([[re, im], [-im, re]], dtype=torch.float64)
+    P = torch.eye(6, dtype=torch.float64) + 0.3 * torch.randn(6, 6, generator=torch.Generator().manual_seed(seed),
+                                                               dtype=torch.float64)
+    return P @ blocks @ torch.linalg.inv(P), [-0.5, 0.3, complex(0.1, 1.2), complex(0.1, -1.2),
+                                              complex(-0.7, 0.4), complex(-0.7, -0.4)]
+
+
+@pytest.mark.parametrize("dt", [1.0, 0.5, 0.1])
+def test_spectrum_stats_on_a_known_spectrum(dt):
+    W, eigs = matrix_with_spectrum()
+    s = cc.spectrum_stats(W, dt=dt)
+    assert s["max_re_eig_W"] == pytest.approx(0.3, abs=1e-9)
+    assert s["rho_W"] == pytest.approx(max(abs(e) for e in eigs), abs=1e-9)
+    assert s["rho_I_plus_dtW"] == pytest.approx(max(abs(1 + dt * e) for e in eigs), abs=1e-9)
+
+
+@pytest.mark.parametrize("dt", [1.0, 0.5])
+def test_lyapunov_uses_dt(dt):
+    # Linear regime (tanh' = 1): J = I + dt W; for a symmetric W the exponent is log rho(I + dt W).
+    gen = torch.Generator().manual_seed(2)
+    A = torch.randn(40, 40, generator=gen, dtype=torch.float64) * 0.08
+    W = (A + A.T) / 2 - 0.2 * torch.eye(40, dtype=torch.float64)
+    preact = torch.zeros(400, 2, 40, dtype=torch.float64)
+    lam = cc.lyapunov_exponent(W, preact, dt=dt)["lyapunov_max"]
+    eig = torch.linalg.eigvalsh(W)
+    assert lam == pytest.approx(math.log((1 + dt * eig).abs().max().item()), abs=0.02)
+    rho = cc.lyapunov_exponent(W, preact, dt=dt)["rho_J_traj"]
+    assert rho == pytest.approx((1 + dt * eig).abs().max().item(), abs=1e-9)
+
+
+def test_motif_scatter_values():
+    W = weights_with_self_loops(12, 0.4, 14).float()
+    x, y = cc.motif_scatter(W, amp=1e6)
+    a = (W.abs() > 0.05).numpy() & ~np.eye(12, dtype=bool)
+    expected = []
+    for i, j in itertools.combinations(range(12), 2):  # pairs of at least one critical motif
+        if not (a[i, j] and a[j, i]):
+            continue
+        in_motif = False
+        for c in set(range(12)) - {i, j}:
+            for p, q in ((i, j), (j, i)):  # p the pair's end that c attaches to (or both)
+                only_pc, only_cp = a[p, c] and not a[c, p], a[c, p] and not a[p, c]
+                only_qc, only_cq = a[q, c] and not a[c, q], a[c, q] and not a[q, c]
+                none_qc = not a[q, c] and not a[c, q]
+                in_motif |= (only_pc or only_cp) and none_qc or (only_pc and only_qc) or (only_cp and only_cq)
+        if in_motif:
+            expected.append((W[i, j].item() * W[j, i].item(), W[i, i].item() * W[j, j].item()))
+    assert len(expected) > 3
+    got = sorted(zip(x.tolist(), y.tolist()))
+    np.testing.assert_allclose(np.array(got), np.array(sorted(expected)), rtol=1e-6)
+
+
+def test_regularizer_optimizers():
+    """'shared' adds the scaled regularizer's gradient to W.grad before the RL step; 'sgd' moves
+    W by exactly -reg_sgd_lr * reg_every * grad after it; 'separate' takes an Adam step (about
+    up to the learning rate per weight); nothing happens off the reg_every grid or without --crit."""
+    W0 = weights_with_self_loops(16, 0.4, 15).float()
+    cfg = dict(crit=True, lambda_motif=1.0, lambda_crit=1.0, reg_every=3)
+    Wg = W0.clone().requires_grad_()
+    (grad,) = torch.autograd.grad(cc.regularizer(Wg, cc.CritConfig(**cfg))[0], Wg)
+    assert grad.abs().max() > 0
+
+    W = torch.nn.Parameter(W0.clone())
+    reg = cc.Regularizer(W, cc.CritConfig(**cfg, reg_optimizer="sgd", reg_sgd_lr=0.01), lr=1.0)
+    reg.before_step(0)
+    assert W.grad is None  # sgd acts after the RL step only
+    reg.after_step(1)  # off the grid
+    assert torch.equal(W.detach(), W0) and reg.stats is None
+    reg.after_step(3)
+    torch.testing.assert_close(W.detach(), W0 - 0.01 * 3 * grad)
+    assert set(reg.stats) >= {"proportions", "mean_violation"}
+
+    W = torch.nn.Parameter(W0.clone())
+    reg = cc.Regularizer(W, cc.CritConfig(**cfg), lr=1.0)
+    assert reg.optimizer is None
+    W.grad = torch.ones_like(W)  # the RL gradient
+    reg.before_step(6)
+    torch.testing.assert_close(W.grad, 1.0 + 3 * grad)
+    reg.after_step(6)
+    torch.testing.assert_close(W.grad, 1.0 + 3 * grad)  # nothing more after the step
+
+    W = torch.nn.Parameter(W0.clone())
+    reg = cc.Regularizer(W, cc.CritConfig(**cfg, reg_optimizer="separate"), lr=1e-3)
+    reg.after_step(0)
+    g = 3 * grad  # Adam's first step: -lr * g / (|g| + eps), eps = 1e-5
+    torch.testing.assert_close(W.detach(), W0 - 1e-3 * g / (g.abs() + 1e-5))
+
+    W = torch.nn.Parameter(W0.clone())
+    reg = cc.Regularizer(W, cc.CritConfig(**(cfg | dict(crit=False)), reg_optimizer="sgd"), lr=1.0)
+    reg.before_step(0)
+    reg.after_step(0)
+    assert reg.optimizer is None and torch.equal(W.detach(), W0)

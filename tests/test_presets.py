@@ -1,0 +1,41 @@
+"""--preset paper in every script: Section 5.1's settings and the paper's core and regularizer
+(PyTorch's RNN init for W and U, the init's own diagonal, dt = 1, Eq. 18 read literally on every
+step); explicit flags still override it. Parsed in-process, nothing is trained."""
+
+import importlib.util
+import os
+import sys
+
+import pytest
+
+import crit_core
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+LEARNING_RATE = {"ppo": "learning_rate", "vpg": "learning_rate", "ddpg": "learning_rate",
+                 "td3": "learning_rate", "sac": "policy_lr"}
+
+
+def parse(algo, argv, monkeypatch):
+    path = os.path.join(ROOT, "algos", f"{algo}_crit.py")
+    spec = importlib.util.spec_from_file_location(f"{algo}_crit_under_test", path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(sys, "argv", [path, *argv])
+    return module.parse_args()[0]
+
+
+@pytest.mark.parametrize("algo", sorted(LEARNING_RATE))
+def test_paper_preset(algo, monkeypatch):
+    args = parse(algo, ["--preset", "paper", "--crit", "--reg-every", "5"], monkeypatch)
+    assert getattr(args, LEARNING_RATE[algo]) == 3e-5
+    assert (args.init, args.self_weight, args.dt, args.input_init) == ("default", None, 1.0, "rnn")
+    assert args.reg.crit and args.reg.crit_grad == "eq18"
+    assert args.reg.reg_every == 5  # an explicit flag beats the preset
+    assert args.max_episode_steps == 10_000
+    if algo in ("ddpg", "td3", "sac"):
+        assert (args.tau, args.gamma, args.batch_size) == (0.005, 0.99, 64)
+    plain = parse(algo, ["--crit"], monkeypatch)
+    assert (plain.self_weight, plain.input_init, plain.reg.crit_grad, plain.reg.reg_optimizer) == \
+        (-1.0, "fan_in", "values", "shared")
+    assert crit_core.PAPER_REG["reg_every"] == 1
