@@ -20,6 +20,8 @@ Every directory under the folder that holds an event file is a run. Runs are gro
   aggregate_<algo>.png          IQM, median and mean of normalized scores across envs with
                                 stratified-bootstrap 95% intervals (rliable's method)
   scatter_*.png                 the Fig. 5 motif scatter logged before and after training
+  dose_<algo>_<env>.png         final return, steps to a threshold and the motif and criticality
+                                statistics against the regularizer's dose (cleancrit/dose.py)
 
 Definitions (also written into report.md):
   return at step s   mean of the last `window` values of charts/episodic_return logged at
@@ -54,6 +56,7 @@ import tyro
 from matplotlib.ticker import EngFormatter
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cleancrit.dose import dose_section
 from cleancrit.plots import plt
 
 RETURN_TAG = "charts/episodic_return"
@@ -97,6 +100,12 @@ class Args:
     """bootstrap resamples for the aggregate intervals"""
     seed: int = 0
     """random seed of the bootstrap"""
+    baseline: str | None = None
+    """exp name of the vanilla group every variant of the same algorithm and env is compared
+    with (needed when several vanilla groups exist; None: the sweep's naming decides)"""
+    dose_threshold: float | None = None
+    """return threshold of the dose-response table's 'steps to' column (None: 90% of the
+    baseline's mean final return)"""
 
 
 class Series(NamedTuple):
@@ -368,11 +377,14 @@ def mean_and_band(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 # ----------------------------------------------------------------------------- the tables
 
-def vanilla_of(groups: list[Group], group: Group) -> Group | None:
-    """The vanilla group for `group`'s algorithm and env. For the sweep's exp names
-    (<algo>_<variant><suffix>): <algo>_vanilla<suffix>, the one with the same configured length
-    if there are several. For other exp names: the only vanilla group there, if there is one."""
+def vanilla_of(groups: list[Group], group: Group, baseline: str | None = None) -> Group | None:
+    """The vanilla group for `group`'s algorithm and env: the one named `baseline` when given.
+    Else, for the sweep's exp names (<algo>_<variant><suffix>): <algo>_vanilla<suffix>, the one
+    with the same configured length if there are several. For other exp names: the only vanilla
+    group there, if there is one."""
     candidates = [g for g in groups if g.algo == group.algo and g.env_id == group.env_id and g.variant == "vanilla"]
+    if baseline is not None:
+        return next((g for g in candidates if g.exp_name == baseline), None)
     prefix = f"{group.algo}_{group.variant}"
     if group.exp_name.startswith(prefix):
         wanted = f"{group.algo}_vanilla{group.exp_name[len(prefix):]}"
@@ -406,7 +418,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                      "wall_time_s": summary(wall), "motifs": motifs, "_group": g})
     for row in rows:
         g = row["_group"]
-        reference = vanilla_of(groups, g) if g.variant != "vanilla" else None
+        reference = vanilla_of(groups, g, args.baseline) if g.variant != "vanilla" else None
         row["vanilla"] = reference.exp_name if reference else None
         ref_row = next((r for r in rows if r["_group"] is reference), None)
         row["final_change_pct"] = percent_change(row["final_return"]["mean"], ref_row["final_return"]["mean"]) \
@@ -712,6 +724,15 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
     for row in numbers["groups"]:
         cells = [f"{fmt(row['motifs'][t]['first'], 4)} -> {fmt(row['motifs'][t]['last'], 4)}" for t in MOTIF_TAGS]
         body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | " + " | ".join(cells) + " |")
+
+    body += ["", "## Dose-response", "",
+             "Per seed: the last logged value of each statistic; mean ± the 95% t-interval's half-width "
+             "over seeds. Steps to the threshold average the seeds that reached it.", ""]
+    dose_lines, numbers["dose_response"] = dose_section(
+        groups, lambda gs, g: vanilla_of(gs, g, args.baseline), args.dose_threshold,
+        lambda r: run_return(r, r.last_step, args.window, args.return_tag) if r.complete else math.nan,
+        lambda r, t: time_to_threshold(r, t, args.window, args.return_tag)[0], args.out, slug)
+    body += dose_lines or ["No algorithm and env has a baseline and two regularized groups.", ""]
 
     body += ["", "## Spectral radius, Lyapunov exponent, violation (Fig. 6)", ""]
     criticality_figures(groups, args, body, notes)

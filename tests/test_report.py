@@ -150,3 +150,49 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert report.main(report.Args(runs_dir=str(tmp_path / "empty"))) == 2
     assert "no run directories" in capsys.readouterr().err
+
+
+def test_dose_response_table_and_baseline(tmp_path):
+    """Two vanilla groups (the report must be told which is the baseline), a dose series with
+    the shared Adam at doses 0.1 and 1, one with sgd, and an unequal-lambda group: the table's
+    numbers are the seeds' own, steps to the threshold come from the smoothed returns."""
+    runs = str(tmp_path / "runs")
+    steps = (100, 300, 500, 700, 1000)
+    reg = lambda lm, lc, **kw: {"reg": {"crit": True, "lambda_motif": lm, "lambda_crit": lc} | kw}  # noqa: E731
+    for seed, rs in ((1, (10, 50, 90, 100, 100)), (2, (10, 30, 70, 100, 100))):
+        write_run(runs, f"Env-v0__ppo_vanilla_dr__{seed}__1", zip(steps, rs), config={"variant": "vanilla"})
+        write_run(runs, f"Env-v0__ppo_vanilla_other__{seed}__1", zip(steps, (0, 0, 0, 0, 0)), config={"variant": "vanilla"})
+        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_d0.1__{seed}__1", zip(steps, (10, 40, 100, 100, 100)),
+                  config={"variant": "motif+criticality"} | reg(0.1, 0.1))
+        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_d1__{seed}__1", zip(steps, (5, 5, 5, 5, 10 * seed)),
+                  p_last=0.09, config={"variant": "motif+criticality"} | reg(1.0, 1.0))
+        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_sgd__{seed}__1", zip(steps, (5, 5, 5, 5, 5)),
+                  config={"variant": "motif+criticality"} | reg(1.0, 1.0, reg_optimizer="sgd", reg_sgd_lr=0.01))
+        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_default__{seed}__1", zip(steps, (5, 5, 5, 5, 5)),
+                  config={"variant": "motif+criticality"} | reg(30.0, 10.0))
+    out = tmp_path / "report"
+    args = report.Args(runs_dir=runs, out=str(out), window=1, bootstrap_reps=50, baseline="ppo_vanilla_dr",
+                       dose_threshold=90.0)
+    assert report.main(args) == 0
+    dose = json.loads((out / "report.json").read_text())["dose_response"]["ppo Env-v0"]
+    assert dose["baseline"] == "ppo_vanilla_dr" and dose["threshold"] == 90.0
+    rows = {r["label"].split("[")[-1].rstrip("]"): r for r in dose["rows"]}
+    base = rows["ppo_vanilla_dr"]
+    assert base["series"] is None and base["steps_to_threshold"][:1] == [(500 + 700) / 2]
+    d01, d1 = rows["ppo_motif+criticality_dr_d0.1"], rows["ppo_motif+criticality_dr_d1"]
+    assert (d01["dose"], d01["series"]) == (0.1, "shared, values") and d01["steps_to_threshold"][0] == 500
+    assert d1["dose"] == 1.0 and d1["reached"] == 0 and d1["final_return"][0] == pytest.approx(15.0)
+    half = 12.706204736174707 * np.std([10, 20], ddof=1) / np.sqrt(2)  # t(0.975, 1 dof)
+    assert d1["final_return"][1] == pytest.approx(half)
+    assert d1["crit/p4"][0] == pytest.approx(0.09)
+    sgd = rows["ppo_motif+criticality_dr_sgd"]
+    assert (sgd["dose"], sgd["series"]) == (pytest.approx(0.01), "sgd, values")
+    assert rows["ppo_motif+criticality_dr_default"]["dose"] is None
+    assert "ppo_vanilla_other" not in rows  # not the baseline, not regularized
+    assert (out / "dose_ppo_Env-v0.png").stat().st_size > 10_000
+    text = (out / "report.md").read_text()
+    assert "baseline `ppo_vanilla_dr`, threshold 90" in text and "lambdas 30, 10 (shared, values)" in text
+    # without --baseline the variants have no unique vanilla group: no dose section, a note
+    args.baseline = None
+    assert report.main(args) == 0
+    assert json.loads((out / "report.json").read_text())["dose_response"] == {}
