@@ -1,6 +1,6 @@
 """crit_core: the criticality regularizer for recurrent policies, in one file.
 
-The method (Wang et al., "critical-state recurrent policies"; formulas fixed by SPEC.md):
+The method (Wang et al., "critical-state recurrent policies"; every equation and choice in docs/METHOD.md):
 
 1. The policy's memory is a residual RNN, an Euler step of dh/dt = tanh(W h + U x + b):
        h[t+1] = h[t] + dt * tanh(W h[t] + U x[t+1] + b)
@@ -44,7 +44,7 @@ class ResidualRNN(nn.Module):
     """Batched recurrent core ``h' = h + dt * tanh(W h + U x + b)`` (paper Eq. 3-4).
 
     ``cell="tanh"`` gives the plain ``h' = tanh(W h + U x + b)`` for comparison only.
-    Inits (SPEC §1):
+    Inits (docs/METHOD.md §1):
       * ``default``: PyTorch's RNN init for W and b, U(-1/sqrt(N), 1/sqrt(N)); the input
         weights U(-1/sqrt(input_size), 1/sqrt(input_size)) as nn.Linear's
         (``input_init="fan_in"``) or PyTorch's RNN init U(-1/sqrt(N), 1/sqrt(N)) (``"rnn"``).
@@ -169,7 +169,7 @@ def _num_triples(N: int) -> float:
 
 
 def _proportions_from_counts(counts: torch.Tensor, N: int) -> torch.Tensor:
-    # Motifs 9 and 10 are counted once from each end of their mutual pair (SPEC §2).
+    # Motifs 9 and 10 are counted once from each end of their mutual pair (docs/METHOD.md §2).
     c3 = _num_triples(N)
     return counts / counts.new_tensor((c3, c3, 2 * c3, 2 * c3))
 
@@ -379,7 +379,7 @@ class Regularizer:
 
 
 # --------------------------------------------------------------------------------------
-# 4. Diagnostics (SPEC §4)
+# 4. Diagnostics (docs/METHOD.md §5)
 # --------------------------------------------------------------------------------------
 def spectral_radius(M: torch.Tensor) -> float:
     return torch.linalg.eigvals(M.detach().double()).abs().max().item()
@@ -452,7 +452,7 @@ def regularizer_scalars(stats: dict) -> dict[str, float]:
 def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str = "residual",
                 preact: torch.Tensor | None = None,
                 hidden: torch.Tensor | None = None) -> dict[str, float]:
-    """Everything SPEC §4 asks to log, as floats keyed by name (log under ``crit/``):
+    """Every diagnostic of docs/METHOD.md §5, as floats keyed by name (log under ``crit/``):
     proportions p4..p10 and soft counts, both losses, mean violation, the spectra, and, when
     recorded trajectories are given, the largest Lyapunov exponent, rho(J_t) on those states
     and the RMS hidden-state size. Costs a few eigendecompositions: call it at log time."""

@@ -261,7 +261,7 @@ def core_input(obs, prev_action, args):
 
 
 def log_diagnostics(writer, actor, args, step, x, starts):
-    """Every SPEC §4 diagnostic of the actor's core under crit/, along a replayed window."""
+    """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/, along a replayed window."""
     with torch.no_grad():
         states, preact = unroll(actor.core, x, starts, args.memory, return_preact=True)
     diag = crit_core.diagnostics(actor.core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,

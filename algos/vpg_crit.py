@@ -266,7 +266,7 @@ class Agent(nn.Module):
 
 
 def log_diagnostics(writer, agent, args, step, rollout=None):
-    """Every SPEC §4 diagnostic of the actor's core under crit/ (vanilla runs too)."""
+    """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/ (vanilla runs too)."""
     core = agent.actor_core
     preact = hidden = None
     if rollout is not None:  # recompute the pre-activations seen along the rollout

@@ -1,4 +1,4 @@
-"""Is a core at SPEC §3's targets stable? Build N x N matrices that meet both targets by
+"""Is a core at the method's targets stable (docs/METHOD.md §7)? Build N x N matrices that meet both targets by
 construction and measure their spectra and Lyapunov exponents.
 
     python benchmarks/target_stability.py [N]

@@ -22,7 +22,7 @@ def random_weights(N, density, seed, scale=1.0):
 
 
 def brute_force_triads(adj):
-    """Count 111U, 111D, 120U, 120D by enumerating every unordered triple (SPEC §2 shapes)."""
+    """Count 111U, 111D, 120U, 120D by enumerating every unordered triple (docs/METHOD.md §2 shapes)."""
     N = adj.shape[0]
     counts = dict.fromkeys(("111U", "111D", "120U", "120D"), 0)
     for triple in itertools.combinations(range(N), 3):

@@ -26,7 +26,7 @@ def expected_parts(task, u):
     return qpos[skipped:], vel
 
 
-SIZES = {  # SPEC §7: (obs dim, positions, velocities)
+SIZES = {  # the v5 layouts: (obs dim, positions, velocities)
     "HalfCheetah": (17, 8, 9), "Hopper": (11, 5, 6), "Walker2d": (17, 8, 9), "Swimmer": (8, 3, 5),
     "Ant": (105, 13, 14), "Humanoid": (348, 22, 23), "InvertedPendulum": (4, 2, 2),
     "InvertedDoublePendulum": (9, 5, 3), "Reacher": (10, 8, 2), "Pusher": (23, 16, 7)}
