@@ -97,23 +97,29 @@ class ResidualRNN(nn.Module):
         return self.weight_hh
 
     def forward(self, x: torch.Tensor, h: torch.Tensor, starts: torch.Tensor | None = None,
-                return_preact: bool = False):
+                return_preact: bool = False, return_trace: bool = False):
         """Run a sequence. x: [T, B, input], h: [B, N] state before the first step,
         starts: [T, B] true where an episode begins at that step (state reset to zero before
-        it). Returns (states [T, B, N], last state [B, N]) and, if asked, pre-activations."""
+        it). Returns (states [T, B, N], last state [B, N]) and, if asked, the pre-activations
+        [T, B, N]; ``return_trace`` returns (pre-activations, the state each step started
+        from) instead, what ``Regularizer.lyapunov_loss`` reads."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
         W_T = self.weight_hh.T
         keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
-        states, preacts = [], []
+        states, preacts, prevs = [], [], []
         for t in range(x.shape[0]):  # few ops per step: a sequential loop is overhead-bound
             if keep is not None:
                 h = h * keep[t]
+            if return_trace:
+                prevs.append(h)
             a = torch.addmm(drive[t], h, W_T)
             h = torch.add(h, torch.tanh(a), alpha=self.dt) if self.cell == "residual" else torch.tanh(a)
             states.append(h)
-            if return_preact:
+            if return_preact or return_trace:
                 preacts.append(a)
         out = (torch.stack(states), h)
+        if return_trace:
+            return out + ((torch.stack(preacts), torch.stack(prevs)),)
         return out + (torch.stack(preacts),) if return_preact else out
 
 
@@ -246,7 +252,11 @@ class CritConfig:
     """Criticality regularizer settings (tyro-friendly; every field is a CLI flag)."""
 
     crit: bool = False
-    """turn the regularizer on (both terms, with the lambdas below)"""
+    """turn the regularizer on (--crit-mode motif: both terms, with the lambdas below)"""
+    crit_mode: Literal["motif", "lyapunov"] = "motif"
+    """'motif': the paper's regularizer (lambda_motif L_motif + lambda_crit L_crit). 'lyapunov':
+    lambda_lyap (lambda_max - lyap_target)^2, lambda_max the actor core's largest Lyapunov
+    exponent estimated differentiably along the minibatch's own trajectories (docs/METHOD.md §7)"""
     lambda_motif: float = 30.0
     """weight of L_motif (0 = criticality-only ablation). L_motif's gradient per weight is tiny
     (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a lambda near 1
@@ -276,10 +286,19 @@ class CritConfig:
     regularizer alone after the RL step, with step size --reg-sgd-lr, so the dose is linear"""
     reg_sgd_lr: float = 1e-3
     """step size of --reg-optimizer sgd (W -= reg_sgd_lr * reg_every * grad of the regularizer)"""
+    lambda_lyap: float = 1.0
+    """weight of the Lyapunov term (--crit-mode lyapunov)"""
+    lyap_target: float = 0.0
+    """target of the largest Lyapunov exponent (0: the edge of chaos; negative: ordered side)"""
+    lyap_vectors: int = 1
+    """tangent vectors of the estimate (more than one: renormalised by QR)"""
 
 
 def variant_name(cfg: CritConfig) -> str:
-    """'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations)."""
+    """'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations), or
+    'lyapunov' (the global mode)."""
+    if cfg.crit and cfg.crit_mode == "lyapunov":
+        return "lyapunov" if cfg.lambda_lyap else "vanilla"
     if not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
         return "vanilla"
     parts = [n for n, lam in (("motif", cfg.lambda_motif), ("criticality", cfg.lambda_crit)) if lam]
@@ -302,6 +321,12 @@ def validate_config(cfg: CritConfig) -> None:
         raise ValueError(f"reg_optimizer must be one of {REG_OPTIMIZERS}, got {cfg.reg_optimizer!r}")
     if not cfg.reg_sgd_lr > 0:
         raise ValueError(f"reg_sgd_lr must be > 0, got {cfg.reg_sgd_lr}")
+    if cfg.crit_mode not in CRIT_MODES:
+        raise ValueError(f"crit_mode must be one of {CRIT_MODES}, got {cfg.crit_mode!r}")
+    if cfg.crit_mode == "lyapunov" and cfg.reg_optimizer != "shared":
+        raise ValueError("--crit-mode lyapunov adds its term to the RL loss: it needs --reg-optimizer shared")
+    if cfg.lambda_lyap < 0 or cfg.lyap_vectors < 1:
+        raise ValueError("lambda_lyap must be >= 0 and lyap_vectors >= 1")
 
 
 def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
@@ -325,6 +350,7 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
 
 
 REG_OPTIMIZERS = ("shared", "separate", "sgd")
+CRIT_MODES = ("motif", "lyapunov")
 PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
 """The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
 init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md, Deviations)."""
@@ -345,11 +371,15 @@ class Regularizer:
     ``n`` counts the RL optimiser's steps; the term applies on every ``reg_every``-th with its
     weight scaled by ``reg_every``. ``stats`` holds the last call's statistics (None before).
     ``optimizer`` is the regularizer's own optimiser (None for 'shared'), for checkpoints.
+
+    ``--crit-mode lyapunov`` instead needs the minibatch's pre-activations of this core: add
+    ``reg.lyapunov_loss(preact, n)`` to the RL loss before its backward (None off the grid).
     """
 
-    def __init__(self, W: nn.Parameter, cfg: CritConfig, lr: float):
-        self.W, self.cfg = W, cfg
-        self.active = cfg.crit and W.requires_grad
+    def __init__(self, W: nn.Parameter, cfg: CritConfig, lr: float, dt: float = 1.0, cell: str = "residual"):
+        self.W, self.cfg, self.dt, self.cell = W, cfg, dt, cell
+        self.lyapunov = cfg.crit and cfg.crit_mode == "lyapunov" and W.requires_grad
+        self.active = cfg.crit and W.requires_grad and not self.lyapunov
         self.optimizer = None
         if self.active and cfg.reg_optimizer == "separate":
             self.optimizer = torch.optim.Adam([W], lr=lr, eps=1e-5)
@@ -377,6 +407,25 @@ class Regularizer:
             self.optimizer.step()
             self.W.grad = None
 
+    def lyapunov_loss(self, trace: tuple[torch.Tensor, torch.Tensor], n: int) -> torch.Tensor | None:
+        """reg_every * lambda_lyap * (lambda_max - lyap_target)^2 on the grid, else None.
+
+        ``trace`` = (pre-activations, the state each step started from), [T, B, N] each, from
+        ``ResidualRNN.forward(..., return_trace=True)``. The estimate keeps the pre-activations'
+        dependence on W for one step only (a_t = W h_{t-1} + ..., h_{t-1} held fixed): through
+        the whole window the gradient of a chaotic trajectory is dominated by its sensitivity to
+        initial conditions, and the loss then moved a core with exponent +0.27 by nothing in 300
+        steps, where the one-step form took it to 0 (tests/test_crit_core.py checks both ways)."""
+        if not (self.lyapunov and n % self.cfg.reg_every == 0):
+            return None
+        preact, prev = trace
+        Wh = prev.detach() @ self.W.T
+        local = preact.detach() + Wh - Wh.detach()  # preact's values, W h_{t-1}'s gradient
+        lam = lyapunov_estimate(self.W, local, self.dt, self.cell, self.cfg.lyap_vectors)
+        loss = self.cfg.reg_every * self.cfg.lambda_lyap * (lam - self.cfg.lyap_target) ** 2
+        self.stats = {"lyap_estimate": lam.detach(), "lyap_loss": (loss / self.cfg.reg_every).detach()}
+        return loss
+
 
 # --------------------------------------------------------------------------------------
 # 4. Diagnostics (docs/METHOD.md §5)
@@ -393,35 +442,52 @@ def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
             "max_re_eig_W": eig.real.max().item(), "rho_W": eig.abs().max().item()}
 
 
+def lyapunov_estimate(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual",
+                      vectors: int = 1) -> torch.Tensor:
+    """The largest Lyapunov exponent along recorded trajectories, differentiable (Benettin).
+
+    preact: [T, B, N] pre-activations a_t = W h + U x + b along B trajectories. ``vectors``
+    tangent vectors per trajectory (a fixed random start) are pushed through the step Jacobians
+    J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or diag(1 - tanh(a_t)^2) W (tanh) and
+    renormalised every step (one vector: by its norm; several: by a QR decomposition, whose
+    first diagonal entry is the leading growth). Returns the mean log growth per step of the
+    leading direction, averaged over B. The gradient flows into W and, through the gates, into
+    whatever made the pre-activations. Over a short window the vector has not yet aligned with
+    the most expanding direction, so the estimate lies below the long-run exponent."""
+    gate = 1.0 - torch.tanh(preact) ** 2  # [T, B, N]
+    T, B, N = gate.shape
+    start = torch.randn(B, N, vectors, dtype=W.dtype, generator=torch.Generator().manual_seed(0)).to(W.device)
+    v = torch.linalg.qr(start)[0] if vectors > 1 else start / start.norm(dim=1, keepdim=True)
+    log_growth = W.new_zeros(B)
+    for t in range(T):
+        Jv = gate[t].unsqueeze(-1) * (W @ v)  # [B, N, k]
+        Jv = v + dt * Jv if cell == "residual" else Jv
+        if vectors > 1:
+            v, R = torch.linalg.qr(Jv)
+            growth = R[:, 0, 0].abs()
+        else:
+            growth = Jv.norm(dim=1)[:, 0]
+            v = Jv / growth.clamp_min(1e-30)[:, None, None]
+        log_growth = log_growth + growth.clamp_min(1e-30).log()
+    return (log_growth / T).mean()
+
+
 @torch.no_grad()
 def lyapunov_exponent(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0,
                       cell: str = "residual", n_rho: int = 4) -> dict[str, float]:
-    """Largest Lyapunov exponent along real trajectories (Benettin's method).
-
-    preact: [T, B, N] pre-activations a_t = W h + U x + b recorded along B trajectories.
-    A unit tangent vector per trajectory is pushed through the step Jacobians
-    J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or diag(1 - tanh(a_t)^2) W (tanh),
-    renormalised each step; the exponent is the mean log growth per step (averaged over B).
-    Also returns the mean spectral radius of J_t on ``n_rho`` states spread along the path.
-    """
+    """Largest Lyapunov exponent along real trajectories (``lyapunov_estimate`` in float64,
+    one tangent vector), and the mean spectral radius of J_t on ``n_rho`` states spread along
+    the path."""
     W = W.detach().double()
-    gate = 1.0 - torch.tanh(preact.double()) ** 2  # [T, B, N]
+    lam = lyapunov_estimate(W, preact.double(), dt, cell)
+    gate = 1.0 - torch.tanh(preact.double()) ** 2
     T, B, N = gate.shape
-    v = torch.nn.functional.normalize(torch.randn(B, N, dtype=W.dtype,
-                                      generator=torch.Generator().manual_seed(0)), dim=1)
-    log_growth = torch.zeros(B, dtype=W.dtype)
-    for t in range(T):
-        Jv = gate[t] * (v @ W.T)
-        Jv = v + dt * Jv if cell == "residual" else Jv
-        norm = Jv.norm(dim=1).clamp_min(1e-300)
-        log_growth += norm.log()
-        v = Jv / norm.unsqueeze(1)
     eye = torch.eye(N, dtype=W.dtype)
     rhos = []
     for t in torch.linspace(0, T - 1, min(n_rho, T)).long().tolist():
         J = gate[t, 0].unsqueeze(1) * W
         rhos.append(spectral_radius(eye + dt * J if cell == "residual" else J))
-    return {"lyapunov_max": (log_growth / T).mean().item(), "rho_J_traj": sum(rhos) / len(rhos)}
+    return {"lyapunov_max": lam.item(), "rho_J_traj": sum(rhos) / len(rhos)}
 
 
 @torch.no_grad()
@@ -443,7 +509,10 @@ def motif_scatter(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2,
 @torch.no_grad()
 def regularizer_scalars(stats: dict) -> dict[str, float]:
     """The cheap statistics ``regularizer`` returns, as floats keyed by their ``crit/`` names:
-    motif_loss, criticality_loss, mean_violation, p4, p5, p9, p10."""
+    motif_loss, criticality_loss, mean_violation, p4, p5, p9, p10 (or, from the Lyapunov mode,
+    lyap_estimate and lyap_loss)."""
+    if "lyap_estimate" in stats:
+        return {k: v.item() for k, v in stats.items()}
     out = {k: stats[k].item() for k in ("motif_loss", "criticality_loss", "mean_violation")}
     out.update({f"p{m}": stats["proportions"][k].item() for k, m in enumerate(MOTIF_IDS)})
     return out

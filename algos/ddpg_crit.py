@@ -337,7 +337,7 @@ def train(args: Args, resume: dict | None = None):
     nets = dict(actor=actor, qf1=qf1, actor_target=actor_target, qf1_target=qf1_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer)
     # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
-    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate)
+    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     if reg.optimizer:
         optimizers["reg"] = reg.optimizer
     if resume:
@@ -483,12 +483,15 @@ def train(args: Args, resume: dict | None = None):
             num_updates += 1
 
             # DDPG: the actor and the targets follow every critic update
-            s_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
+            s_a, trace_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
             # the critic's states from this update (detached): the actor's gradient flows
             # through the action only, as in feed-forward DDPG
             actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
             if not torch.isfinite(actor_loss):
                 raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
+            lyap_loss = reg.lyapunov_loss(trace_a, num_updates)  # --crit-mode lyapunov
+            if lyap_loss is not None:
+                actor_loss = actor_loss + lyap_loss
             actor_optimizer.zero_grad()
             actor_loss.backward()
             reg.before_step(num_updates)  # Algorithm 1 (see crit_core.Regularizer)

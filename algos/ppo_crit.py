@@ -250,17 +250,21 @@ class Agent(nn.Module):
         self.critic_head = layer_init(nn.Linear(critic_size, 1), std=1.0)
         self.readout = args.readout
 
-    def features(self, core, x, h, starts=None):
-        """Run one core over a sequence of encoded observations: (what the head reads, last state)."""
-        states, h, preact = core(x, h, starts, return_preact=True)
-        return (torch.tanh(preact) if self.readout == "update" else states), h
+    def features(self, core, x, h, starts=None, with_trace=False):
+        """Run one core over a sequence of encoded observations: (what the head reads, last
+        state), and its trace (pre-activations, states each step started from) if asked."""
+        states, h, extra = core(x, h, starts, return_preact=not with_trace, return_trace=with_trace)
+        preact = extra[0] if with_trace else extra
+        feats = torch.tanh(preact) if self.readout == "update" else states
+        return (feats, h, extra) if with_trace else (feats, h)
 
-    def run_cores(self, obs, h_a, h_c, starts):
-        """Encoder and both cores over a sequence: (actor features, critic features, last h_a, h_c)."""
+    def run_cores(self, obs, h_a, h_c, starts, with_trace=False):
+        """Encoder and both cores over a sequence: (actor features, critic features, last h_a,
+        h_c, the actor core's trace if asked, else None)."""
         x = self.encoder(obs)
-        s_a, h_a = self.features(self.actor_core, x, h_a, starts)
+        s_a, h_a, *trace_a = self.features(self.actor_core, x, h_a, starts, with_trace=with_trace)
         s_c, h_c = self.features(self.critic_core, x, h_c, starts)
-        return s_a, s_c, h_a, h_c
+        return s_a, s_c, h_a, h_c, trace_a[0] if trace_a else None
 
     def dist(self, actor_states):
         out = self.actor_head(actor_states)
@@ -363,7 +367,7 @@ def train(args: Args, resume: dict | None = None):
     optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad],
                                  lr=args.learning_rate, eps=1e-5)
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
-    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate)
+    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])
 
     if resume:  # before the envs' first reset, which normalises with these statistics
@@ -440,7 +444,7 @@ def train(args: Args, resume: dict | None = None):
                 obs_buf[step], starts[step] = next_obs, next_start
                 h_actor_buf[step], h_critic_buf[step] = h_a, h_c
                 with torch.no_grad():
-                    s_a, s_c, h_a, h_c = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
+                    s_a, s_c, h_a, h_c, _ = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
                     if not (torch.isfinite(h_a).all() and torch.isfinite(h_c).all()):
                         what = "the observation" if not torch.isfinite(next_obs).all() else "a recurrent state"
                         raise FloatingPointError(f"{what} went non-finite at step {global_step}")
@@ -501,7 +505,8 @@ def train(args: Args, resume: dict | None = None):
                 perm = torch.randperm(num_seqs, device=device)
                 for start in range(0, mb_seqs * args.num_minibatches, mb_seqs):
                     mb = perm[start:start + mb_seqs]
-                    s_a, s_c, _, _ = agent.run_cores(b_obs[:, mb], b_ha0[mb], b_hc0[mb], b_starts[:, mb])
+                    s_a, s_c, _, _, trace_a = agent.run_cores(b_obs[:, mb], b_ha0[mb], b_hc0[mb], b_starts[:, mb],
+                                                             with_trace=reg.lyapunov)
                     dist = agent.dist(s_a)
                     newlogprob = agent.log_prob(dist, b_actions[:, mb])
                     entropy = agent.entropy(dist)
@@ -528,6 +533,9 @@ def train(args: Args, resume: dict | None = None):
                         v_loss = 0.5 * ((newvalue - b_returns[:, mb]) ** 2).mean()
                     entropy_loss = entropy.mean()
                     loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
+                    lyap_loss = reg.lyapunov_loss(trace_a, minibatch_count)  # --crit-mode lyapunov
+                    if lyap_loss is not None:
+                        loss = loss + lyap_loss
 
                     if not torch.isfinite(loss):  # stop before the weights are touched
                         raise FloatingPointError(f"PPO loss is {loss.item()} at step {global_step} "

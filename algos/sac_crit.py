@@ -363,7 +363,7 @@ def train(args: Args, resume: dict | None = None):
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
     # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
-    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.policy_lr)
+    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.policy_lr, dt=args.dt, cell=args.cell)
     if reg.optimizer:
         optimizers["reg"] = reg.optimizer
     if resume:
@@ -497,7 +497,8 @@ def train(args: Args, resume: dict | None = None):
             actor_update = (num_updates + 1) % args.policy_frequency == 0
             # One actor unroll serves both the policy loss (with gradient) and, detached, the
             # next actions of the TD target (SAC has no target actor).
-            s_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0) if actor_update else None
+            s_a, trace_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True) \
+                if actor_update else (None, None)
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
                 next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))
@@ -524,9 +525,12 @@ def train(args: Args, resume: dict | None = None):
                 actor_loss = ((alpha * log_prob - min_q) * weight).sum()
                 if not torch.isfinite(actor_loss):
                     raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
+                actor_updates = num_updates // args.policy_frequency
+                lyap_loss = reg.lyapunov_loss(trace_a, actor_updates)  # --crit-mode lyapunov
+                if lyap_loss is not None:
+                    actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()
                 actor_loss.backward()
-                actor_updates = num_updates // args.policy_frequency
                 reg.before_step(actor_updates)  # Algorithm 1 (see crit_core.Regularizer)
                 actor_optimizer.step()
                 reg.after_step(actor_updates)

@@ -343,7 +343,7 @@ def train(args: Args, resume: dict | None = None):
                         qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer)
     # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
-    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate)
+    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     if reg.optimizer:
         optimizers["reg"] = reg.optimizer
     if resume:
@@ -494,15 +494,18 @@ def train(args: Args, resume: dict | None = None):
             num_updates += 1
 
             if num_updates % args.policy_frequency == 0:
-                s_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
+                s_a, trace_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
                 # the critic's states from this update (detached): the actor's gradient flows
                 # through the action only, as in feed-forward TD3
                 actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
                 if not torch.isfinite(actor_loss):
                     raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
+                actor_updates = num_updates // args.policy_frequency
+                lyap_loss = reg.lyapunov_loss(trace_a, actor_updates)  # --crit-mode lyapunov
+                if lyap_loss is not None:
+                    actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()
                 actor_loss.backward()
-                actor_updates = num_updates // args.policy_frequency
                 reg.before_step(actor_updates)  # Algorithm 1 (see crit_core.Regularizer)
                 actor_optimizer.step()
                 reg.after_step(actor_updates)

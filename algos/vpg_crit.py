@@ -238,9 +238,10 @@ class Agent(nn.Module):
             self.actor_logstd = nn.Parameter(torch.zeros(1, n_out))
         self.critic_head = layer_init(nn.Linear(critic_size, 1), std=1.0)
 
-    def features(self, core, x, h, starts=None):
-        """Run one core over a sequence of encoded observations: (what the head reads, last state)."""
-        return core(x, h, starts)
+    def features(self, core, x, h, starts=None, with_trace=False):
+        """Run one core over a sequence of encoded observations: (what the head reads, last
+        state), and its trace (pre-activations, states each step started from) if asked."""
+        return core(x, h, starts, return_trace=with_trace)
 
     def run_cores(self, obs, h_a, h_c, starts):
         """Encoder and both cores over a sequence: (actor features, critic features, last h_a, h_c)."""
@@ -354,7 +355,7 @@ def train(args: Args, resume: dict | None = None):
     vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5)
     optimizers = {"pi": pi_optimizer, "vf": vf_optimizer}
     # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's core
-    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate)
+    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     if reg.optimizer:
         optimizers["reg"] = reg.optimizer
 
@@ -492,7 +493,7 @@ def train(args: Args, resume: dict | None = None):
 
             # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
             x = agent.encoder(b_obs)
-            s_a, _ = agent.features(agent.actor_core, x, b_ha0, b_starts)
+            s_a, _, trace_a = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=True)
             dist = agent.dist(s_a)
             newlogprob = agent.log_prob(dist, b_actions)
             # weights unchanged since the rollout: replaying chunks from stored states must
@@ -501,6 +502,9 @@ def train(args: Args, resume: dict | None = None):
             adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8) if args.norm_adv else b_adv
             entropy_loss = agent.entropy(dist).mean()
             pg_loss = -(newlogprob * adv).mean() - args.ent_coef * entropy_loss
+            lyap_loss = reg.lyapunov_loss(trace_a, update)  # --crit-mode lyapunov
+            if lyap_loss is not None:
+                pg_loss = pg_loss + lyap_loss
             if not torch.isfinite(pg_loss):  # stop before the weights are touched
                 raise FloatingPointError(f"policy loss is {pg_loss.item()} at step {global_step}")
             pi_optimizer.zero_grad()

@@ -1,6 +1,7 @@
 """Deliberately broken copies of crit_core.py: each must make tests/test_crit_core.py fail.
 
-    python benchmarks/crit_core_mutants.py     # one line per breakage: CAUGHT or MISSED
+    python benchmarks/crit_core_mutants.py            # one line per breakage: CAUGHT or MISSED
+    python benchmarks/crit_core_mutants.py Lyapunov   # only the breakages whose name has this
 
 Each mutant replaces one exact piece of crit_core.py, runs the test file, and restores the
 original (also on Ctrl-C).
@@ -25,10 +26,16 @@ muts = [
  ("mean violation over the wrong sum", '"mean_violation": (cri.sum() / counts.sum()', '"mean_violation": (cri.sum() / counts[:2].sum()'),
  ("sgd step without the lazy scale", "loss, self.stats = regularizer(self.W, self.cfg, scale=self.cfg.reg_every)", "loss, self.stats = regularizer(self.W, self.cfg, scale=1.0)"),
  ("separate/sgd applied before the step too", "if self.optimizer is None and self._due(n):", "if self._due(n):"),
+ ("Lyapunov loss through the whole window", "local = preact.detach() + Wh - Wh.detach()", "local = preact"),
+ ("Lyapunov loss without the gates' gradient", "local = preact.detach() + Wh - Wh.detach()", "local = preact.detach()"),
+ ("Lyapunov target ignored", "(lam - self.cfg.lyap_target) ** 2", "lam ** 2"),
+ ("QR growth read from the wrong entry", "growth = R[:, 0, 0].abs()", "growth = R[:, -1, -1].abs()"),
 ]
 orig = open("crit_core.py").read()
 try:
     for name, old, new in muts:
+        if len(sys.argv) > 1 and sys.argv[1] not in name:
+            continue
         assert orig.count(old) == 1, (name, orig.count(old))
         open("crit_core.py", "w").write(orig.replace(old, new))
         r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "tests/test_crit_core.py", "-p", "no:cacheprovider"],

@@ -6,6 +6,7 @@
 # One sweep per group (one run at a time, one thread); rerunning a command continues it.
 #
 #   bash benchmarks/replication.sh paper 1-5 [STEPS]        # vanilla and motif+criticality
+#   VARIANTS=vanilla bash benchmarks/replication.sh paper 1  # one of them
 #   bash benchmarks/replication.sh ablations 1-3 [STEPS]    # motif only, criticality only
 #   bash benchmarks/replication.sh input_rnn 1-3            # project defaults, PyTorch's RNN init for U
 #   bash benchmarks/replication.sh no_self_weight 1-3       # project defaults, the init's own diagonal
@@ -20,7 +21,7 @@ sweep() {  # sweep SEEDS STEPS SUFFIX VARIANTS... -- FLAGS...
 }
 seeds=${2:-1-3}
 case ${1:-} in
-  paper) sweep "$seeds" "${3:-500000}" _paper vanilla motif+criticality -- --preset paper ;;
+  paper) sweep "$seeds" "${3:-500000}" _paper ${VARIANTS:-vanilla motif+criticality} -- --preset paper ;;
   ablations) sweep "$seeds" "${3:-500000}" _paper motif criticality -- --preset paper ;;
   input_rnn) sweep "$seeds" "${3:-150000}" _dev_input_rnn vanilla -- --input-init rnn ;;
   no_self_weight) sweep "$seeds" "${3:-150000}" _dev_no_self_weight vanilla -- --self-weight None ;;

@@ -140,12 +140,14 @@ def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
 
 
 def unroll(core, x: torch.Tensor, starts: torch.Tensor, memory: bool = True, return_preact: bool = False,
-           h0: torch.Tensor | None = None):
+           h0: torch.Tensor | None = None, return_trace: bool = False):
     """States [T, B, N] of a recurrent core over a window, from ``h0`` (default zero), zeroed at
-    ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence)."""
+    ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence).
+    With ``return_preact`` or ``return_trace`` also the core's third output (ResidualRNN)."""
     h0 = x.new_zeros(x.shape[1], core.hidden_size) if h0 is None else h0
-    out = core(x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact)
-    return (out[0], out[2]) if return_preact else out[0]
+    out = core(x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact,
+               return_trace=return_trace)
+    return (out[0], out[2]) if return_preact or return_trace else out[0]
 
 
 def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:

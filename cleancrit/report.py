@@ -71,7 +71,7 @@ CRITICALITY_TAGS = {
 }
 SCATTER_TAGS = ("crit/motif_scatter_before", "crit/motif_scatter_after")
 ABLATION_VARIANTS = ("vanilla", "motif", "criticality", "motif+criticality")
-VARIANT_ORDER = ABLATION_VARIANTS + ("esn", "meanfield")
+VARIANT_ORDER = ABLATION_VARIANTS + ("esn", "meanfield", "lyapunov")
 KNOWN_ALGOS = ("ppo", "vpg", "ddpg", "td3", "sac")
 # config entries that may differ between the seeds of one group without making them different
 # experiments

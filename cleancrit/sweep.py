@@ -60,6 +60,7 @@ VARIANT_FLAGS = {
     "motif+criticality": ["--crit"],
     "esn": ["--init", "esn"],
     "meanfield": ["--init", "meanfield"],
+    "lyapunov": ["--crit", "--crit-mode", "lyapunov"],
 }
 STDERR_TAIL_LINES = 15
 

@@ -4,6 +4,7 @@ with one line."""
 
 import glob
 import json
+import math
 import os
 import subprocess
 import sys
@@ -71,6 +72,21 @@ def test_regularizer_moves_the_actor_core(tmp_path, algo):
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
         W[crit] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]["core.weight_hh"]
     assert (W[True] - W[False]).abs().max() > 1e-3
+
+
+@pytest.mark.parametrize("algo", ["vpg", "sac"])
+def test_lyapunov_mode_logs_its_estimate(tmp_path, algo):
+    """--crit-mode lyapunov trains with its term and logs its own estimate beside the
+    diagnostic's."""
+    res = run(algo, TINY[algo] + ["--crit", "--crit-mode", "lyapunov", "--reg-every", "1"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
+    assert os.path.basename(run_dir).startswith(f"InvertedPendulum-v5__{algo}_lyapunov__1__")
+    ea = EventAccumulator(run_dir)
+    ea.Reload()
+    tags = set(ea.Tags()["scalars"])
+    assert {"crit/lyap_estimate", "crit/lyap_loss", "crit/lyapunov_max"} <= tags
+    assert all(math.isfinite(e.value) and e.value > 0 for e in ea.Scalars("crit/lyap_loss"))
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])

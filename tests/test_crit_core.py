@@ -410,3 +410,106 @@ def test_regularizer_optimizers():
     reg.before_step(0)
     reg.after_step(0)
     assert reg.optimizer is None and torch.equal(W.detach(), W0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The global mode (--crit-mode lyapunov): the differentiable exponent and its loss.
+
+def test_lyapunov_estimate_agrees_with_the_diagnostic():
+    gen = torch.Generator().manual_seed(0)
+    W = torch.randn(200, 200, generator=gen, dtype=torch.float64) * 0.5 / math.sqrt(200)
+    h = torch.randn(8, 200, generator=gen, dtype=torch.float64)
+    preacts = []
+    for _ in range(400):
+        a = h @ W.T
+        h = torch.tanh(a)
+        preacts.append(a)
+    preact = torch.stack(preacts[100:])
+    one = cc.lyapunov_estimate(W, preact, cell="tanh")
+    assert one.item() == pytest.approx(cc.lyapunov_exponent(W, preact, cell="tanh")["lyapunov_max"], abs=1e-12)
+    assert abs(one.item() - math.log(0.5)) < 0.05  # about ln g below g = 1
+    # several vectors renormalised by QR: the leading exponent is the same
+    three = cc.lyapunov_estimate(W, preact, cell="tanh", vectors=3)
+    assert three.item() == pytest.approx(one.item(), abs=0.01)
+
+
+def test_lyapunov_estimate_gradcheck():
+    gen = torch.Generator().manual_seed(4)
+    W = (0.6 * torch.randn(5, 5, generator=gen, dtype=torch.float64)).requires_grad_()
+    h0 = torch.randn(2, 5, generator=gen, dtype=torch.float64)
+    x = torch.randn(6, 2, 5, generator=gen, dtype=torch.float64)
+
+    def exponent(w, vectors):  # the trajectory itself depends on W: the gates carry gradient
+        h, preacts = h0, []
+        for t in range(6):
+            a = h @ w.T + x[t]
+            h = h + 0.5 * torch.tanh(a)
+            preacts.append(a)
+        return cc.lyapunov_estimate(w, torch.stack(preacts), dt=0.5, vectors=vectors)
+    for vectors in (1, 2):
+        assert torch.autograd.gradcheck(lambda w: exponent(w, vectors), (W,))
+
+
+def core_trace(core, seed, T=30, burn=20, B=4):
+    """A tanh core's trace (pre-activations, states before each step) on its attractor."""
+    h = torch.randn(B, core.hidden_size, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
+    x = torch.zeros(burn + T, B, 1, dtype=torch.float64)
+    with torch.no_grad():
+        _, h = core(x[:burn], h)
+    return core(x[burn:], h, return_trace=True)[2]
+
+
+@pytest.mark.parametrize("gain,start", [(0.6, -0.5), (3.5, 0.3)])
+def test_lyapunov_loss_moves_the_exponent_to_the_edge(gain, start):
+    """200 Adam steps of the Lyapunov loss alone take a random tanh core (N = 48) from an
+    exponent near `start` to within 0.05 of the target 0, measured by the diagnostic on a long
+    trajectory of its own."""
+    torch.manual_seed(0)
+    core = cc.ResidualRNN(1, 48, cell="tanh").double()
+    with torch.no_grad():
+        core.weight_hh.normal_(0.0, gain / math.sqrt(48))
+        core.bias.zero_()
+    measure = lambda: cc.lyapunov_exponent(core.W, core_trace(core, 99, T=300, B=8)[0], cell="tanh")["lyapunov_max"]  # noqa: E731
+    assert abs(measure() - start) < 0.1
+    reg = cc.Regularizer(core.W, cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=1), lr=0.0, cell="tanh")
+    assert reg.optimizer is None and reg.lyapunov_loss(core_trace(core, 0), 0).item() > 0.0
+    opt = torch.optim.Adam([core.W], lr=1e-2)
+    for step in range(200):
+        opt.zero_grad()
+        reg.lyapunov_loss(core_trace(core, step), step).backward()
+        opt.step()
+    assert abs(measure()) < 0.05
+    assert set(reg.stats) == {"lyap_estimate", "lyap_loss"}
+
+
+def test_lyapunov_mode_settings():
+    assert cc.variant_name(cc.CritConfig(crit=True, crit_mode="lyapunov")) == "lyapunov"
+    with pytest.raises(ValueError, match="needs --reg-optimizer shared"):
+        cc.validate_config(cc.CritConfig(crit=True, crit_mode="lyapunov", reg_optimizer="sgd"))
+    W = torch.nn.Parameter(torch.randn(8, 8))
+    reg = cc.Regularizer(W, cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=2), lr=1.0)
+    trace = (torch.randn(3, 2, 8), torch.randn(3, 2, 8))
+    assert reg.lyapunov_loss(trace, 1) is None  # off the reg_every grid
+    reg.before_step(0)
+    reg.after_step(0)
+    assert W.grad is None  # the motif regularizer is off in this mode
+    cfg = cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=2, lambda_lyap=3.0, lyap_target=-0.05)
+    loss = cc.Regularizer(W, cfg, lr=1.0).lyapunov_loss(trace, 4)
+    lam = cc.lyapunov_estimate(W, trace[0]).item()
+    assert loss.item() == pytest.approx(2 * 3.0 * (lam + 0.05) ** 2, rel=1e-5)
+
+
+def test_lyapunov_loss_gradient_is_the_one_step_one():
+    """The loss's gradient is that of lambda (estimate(W, W h_prev + drive) - target)^2 with the
+    states h_prev held fixed: through J_t's W and through the gates' dependence on W."""
+    gen = torch.Generator().manual_seed(6)
+    W = torch.nn.Parameter(0.4 * torch.randn(6, 6, generator=gen, dtype=torch.float64))
+    prev = torch.randn(5, 3, 6, generator=gen, dtype=torch.float64)
+    drive = 0.3 * torch.randn(5, 3, 6, generator=gen, dtype=torch.float64)
+    cfg = cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=1, lambda_lyap=2.0, lyap_target=0.1)
+    loss = cc.Regularizer(W, cfg, lr=1.0, dt=0.5).lyapunov_loss((prev @ W.T + drive, prev), 0)
+    (got,) = torch.autograd.grad(loss, W)
+    expected_loss = 2.0 * (cc.lyapunov_estimate(W, prev @ W.T + drive, dt=0.5) - 0.1) ** 2
+    (expected,) = torch.autograd.grad(expected_loss, W)
+    torch.testing.assert_close(loss, expected_loss)
+    torch.testing.assert_close(got, expected)

@@ -95,6 +95,7 @@ def test_paper_preset_with_override(tmp_path):
 
 @pytest.mark.parametrize("extra", [["--init", "esn"], ["--init", "meanfield", "--crit"],
                                    ["--cell", "tanh", "--no-memory"], ["--crit", "--reg-optimizer", "sgd", "--crit-grad", "eq18"],
+                                   ["--crit", "--crit-mode", "lyapunov", "--reg-every", "1"],
                                    ["--critic-cell", "residual", "--critic-hidden-size", "16"]])
 def test_inits_and_cells_run(tmp_path, extra):
     res = run([*TINY, "--env-id", "CartPole-v1", *extra], tmp_path)
