@@ -414,8 +414,7 @@ class Regularizer:
         ``ResidualRNN.forward(..., return_trace=True)``. The estimate keeps the pre-activations'
         dependence on W for one step only (a_t = W h_{t-1} + ..., h_{t-1} held fixed): through
         the whole window the gradient of a chaotic trajectory is dominated by its sensitivity to
-        initial conditions, and the loss then moved a core with exponent +0.27 by nothing in 300
-        steps, where the one-step form took it to 0 (tests/test_crit_core.py checks both ways)."""
+        initial conditions and does not lower the exponent (docs/METHOD.md §7)."""
         if not (self.lyapunov and n % self.cfg.reg_every == 0):
             return None
         preact, prev = trace
