@@ -521,13 +521,17 @@ def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str 
                 preact: torch.Tensor | None = None,
                 hidden: torch.Tensor | None = None) -> dict[str, float]:
     """Every diagnostic of docs/METHOD.md §5, as floats keyed by name (log under ``crit/``):
-    proportions p4..p10 and soft counts, both losses, mean violation, the spectra, and, when
+    proportions p4..p10 and soft counts, both losses, mean violation, the spectra, the share of
+    Fig. 5's motif pairs in quadrants I and III (``scatter_q13``), and, when
     recorded trajectories are given, the largest Lyapunov exponent, rho(J_t) on those states
     and the RMS hidden-state size. Costs a few eigendecompositions: call it at log time."""
     _, stats = regularizer(W, cfg)
     out = regularizer_scalars(stats)
     out.update({f"num{m}": stats["counts"][k].item() for k, m in enumerate(MOTIF_IDS)})
     out.update(spectrum_stats(W, dt))
+    x, y = motif_scatter(W, cfg.motif_amp, cfg.motif_bias)
+    # Fig. 5: the share of motif pairs in quadrants I and III (w_ij w_ji, w_ii w_jj of one sign)
+    out["scatter_q13"] = ((x * y) > 0).double().mean().item() if len(x) else math.nan
     if preact is not None:
         out.update(lyapunov_exponent(W, preact, dt, cell))
     if hidden is not None:

@@ -751,7 +751,11 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
                 with open(os.path.join(args.out, name), "wb") as f:
                     f.write(run.images[tag])
                 cells.append(f"![{tag}]({name})")
-        body += [f"**{g.algo} {g.env_id} {g.label}**, seed {run.seed}", "", " ".join(cells), ""]
+        q13 = [r.scalars["crit/scatter_q13"].values for r in g.runs if "crit/scatter_q13" in r.scalars]
+        share = (f"; share of the motif pairs in quadrants I and III (w_ij w_ji and w_ii w_jj of one sign), "
+                 f"first -> last, mean over {len(q13)} seed(s): {np.mean([v[0] for v in q13]):.3f} -> "
+                 f"{np.mean([v[-1] for v in q13]):.3f}") if q13 else ""
+        body += [f"**{g.algo} {g.env_id} {g.label}**, seed {run.seed}{share}", "", " ".join(cells), ""]
 
     body += ["## Aggregate scores across envs (rliable-style)", ""]
     for algo, entry in aggregate.items():

@@ -368,6 +368,10 @@ def test_motif_scatter_values():
     assert len(expected) > 3
     got = sorted(zip(x.tolist(), y.tolist()))
     np.testing.assert_allclose(np.array(got), np.array(sorted(expected)), rtol=1e-6)
+    # the logged share of those pairs in Fig. 5's quadrants I and III
+    share = np.mean([(a > 0) == (b > 0) for a, b in expected])
+    assert 0 < share < 1
+    assert cc.diagnostics(W, cc.CritConfig(motif_amp=1e6))["scatter_q13"] == pytest.approx(share)
 
 
 def test_regularizer_optimizers():
