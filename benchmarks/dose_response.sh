@@ -12,7 +12,8 @@
 # Groups: vanilla; d<D> (both lambdas = D, shared Adam: the paper's Algorithm 1); default
 # (lambda_motif 30, lambda_crit 10); motif_d<D> / crit_d<D> (one term alone at dose D);
 # eq18_<G> (group G with the literal Eq. 18 gradient); sgd<S> (both lambdas 1, W stepped on
-# the regularizer alone by plain gradient descent with step size S, so the dose is linear in S).
+# the regularizer alone by plain gradient descent with step size S, so the dose is linear in S);
+# lyapunov[T] (the global mode, --crit-mode lyapunov, target T, default 0).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-150000}
@@ -39,6 +40,8 @@ group() {  # group NAME SEEDS [extra flags]
             if [ "$base" = default ]; then sweep "$seeds" motif+criticality "$name" --crit-grad eq18 "$@"
             else sweep "$seeds" motif+criticality "$name" --lambda-motif "${base#d}" --lambda-crit "${base#d}" \
                    --crit-grad eq18 "$@"; fi ;;
+    lyapunov*) local target=${name#lyapunov}  # lyapunov (target 0) or lyapunov-0.05
+            sweep "$seeds" lyapunov "$name" --lyap-target "${target:-0}" "$@" ;;
     sgd*) sweep "$seeds" motif+criticality "$name" --lambda-motif 1 --lambda-crit 1 --reg-optimizer sgd \
             --reg-sgd-lr "${name#sgd}" "$@" ;;
     *) echo "unknown group $name" >&2; return 2 ;;
