@@ -262,9 +262,9 @@ class Agent(nn.Module):
         """Encoder and both cores over a sequence: (actor features, critic features, last h_a,
         h_c, the actor core's trace if asked, else None)."""
         x = self.encoder(obs)
-        s_a, h_a, *trace_a = self.features(self.actor_core, x, h_a, starts, with_trace=with_trace)
+        actor = self.features(self.actor_core, x, h_a, starts, with_trace=with_trace)
         s_c, h_c = self.features(self.critic_core, x, h_c, starts)
-        return s_a, s_c, h_a, h_c, trace_a[0] if trace_a else None
+        return actor[0], s_c, actor[1], h_c, actor[2] if with_trace else None
 
     def dist(self, actor_states):
         out = self.actor_head(actor_states)
