@@ -353,7 +353,7 @@ REG_OPTIMIZERS = ("shared", "separate", "sgd")
 CRIT_MODES = ("motif", "lyapunov")
 PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
 """The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
-init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md, Deviations)."""
+init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md §6)."""
 PAPER_REG = dict(reg_every=1, crit_grad="eq18")
 """The paper's regularizer: Eq. 18 read literally, on every RL optimiser step (Algorithm 1)."""
 
@@ -373,7 +373,7 @@ class Regularizer:
     ``optimizer`` is the regularizer's own optimiser (None for 'shared'), for checkpoints.
 
     ``--crit-mode lyapunov`` instead needs the minibatch's pre-activations of this core: add
-    ``reg.lyapunov_loss(preact, n)`` to the RL loss before its backward (None off the grid).
+    ``reg.lyapunov_loss(trace, n)`` to the RL loss before its backward (None off the grid).
     """
 
     def __init__(self, W: nn.Parameter, cfg: CritConfig, lr: float, dt: float = 1.0, cell: str = "residual"):

@@ -1,5 +1,5 @@
 """The regularizer's dose-response, for cleancrit.report: one table row per regularized group and
-a figure per algorithm and env of the outcome against the dose (docs/METHOD.md, "The dose").
+a figure per algorithm and env of the outcome against the dose (docs/METHOD.md §4).
 
 A group's dose is read from its config.json: with the shared or a separate Adam (Algorithm 1)
 the dose is lambda (both lambdas equal); with ``--reg-optimizer sgd`` it is lambda x the SGD
@@ -18,8 +18,7 @@ import scipy.stats
 
 from cleancrit.plots import plt
 
-END_TAGS = {"crit/p4": "p4", "crit/p5": "p5", "crit/p9": "p9", "crit/p10": "p10",
-            "crit/lyapunov_max": "Lyapunov", "crit/rho_I_plus_dtW": "rho(I+dtW)"}
+END_TAGS = ("crit/p4", "crit/p5", "crit/p9", "crit/p10", "crit/lyapunov_max", "crit/rho_I_plus_dtW")
 VIOLATION_TAG = "crit/mean_violation"
 PANELS = (("final_return", "final return"), ("steps_to_threshold", "steps to threshold"),
           ("crit/p4", "p4 at the end"), ("violation_end", "mean violation at the end"),
