@@ -497,8 +497,9 @@ def train(args: Args, resume: dict | None = None):
             actor_update = (num_updates + 1) % args.policy_frequency == 0
             # One actor unroll serves both the policy loss (with gradient) and, detached, the
             # next actions of the TD target (SAC has no target actor).
-            s_a, trace_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True) \
-                if actor_update else (None, None)
+            s_a, trace_a = (None, None) if not actor_update else \
+                (unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True) if reg.lyapunov  # the trace only when used
+                 else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None))
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
                 next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))

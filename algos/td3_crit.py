@@ -494,7 +494,9 @@ def train(args: Args, resume: dict | None = None):
             num_updates += 1
 
             if num_updates % args.policy_frequency == 0:
-                s_a, trace_a = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
+                # the trace (for --crit-mode lyapunov) only when it is used
+                s_a, trace_a = (unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True) if reg.lyapunov
+                                else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None))
                 # the critic's states from this update (detached): the actor's gradient flows
                 # through the action only, as in feed-forward TD3
                 actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()

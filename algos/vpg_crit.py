@@ -493,7 +493,8 @@ def train(args: Args, resume: dict | None = None):
 
             # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
             x = agent.encoder(b_obs)
-            s_a, _, trace_a = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=True)
+            actor_out = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=reg.lyapunov)
+            s_a, trace_a = actor_out[0], actor_out[2] if reg.lyapunov else None  # trace: --crit-mode lyapunov
             dist = agent.dist(s_a)
             newlogprob = agent.log_prob(dist, b_actions)
             # weights unchanged since the rollout: replaying chunks from stored states must
