@@ -6,6 +6,8 @@
 #
 #   bash benchmarks/dose_response.sh all                 # the whole grid, seeds 1-5
 #   bash benchmarks/dose_response.sh d0.1 1-3            # one group, seeds 1-3
+#   ENV_ID=cleancrit/CartPoleNoVel-v1 STEPS=200000 bash benchmarks/dose_response.sh lyapunov 1-5 \
+#       --update-epochs 4 --ent-coef 0.01                # another task (flags go to every run)
 #   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__ppo_*_dr*" \
 #       --baseline ppo_vanilla_dr --out report/dose
 #
@@ -17,13 +19,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-150000}
+ENV_ID=${ENV_ID:-InvertedPendulum-v5}
 RUNS_DIR=${RUNS_DIR:-runs}
 DOSES="0.001 0.01 0.03 0.1 0.3 1"
 GROUPS_ALL="vanilla default $(for d in $DOSES; do printf 'd%s ' "$d"; done)motif_d0.03 crit_d0.03 motif_d1 crit_d1 eq18_default eq18_d0.1"
 
 sweep() {  # sweep SEEDS VARIANT SUFFIX [flags to every run...]
   local seeds=$1 variant=$2 suffix=$3; shift 3
-  python -m cleancrit.sweep --algos ppo --env-ids InvertedPendulum-v5 --variants "$variant" \
+  python -m cleancrit.sweep --algos ppo --env-ids "$ENV_ID" --variants "$variant" \
     --seeds "$seeds" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
     --exp-suffix "_dr${suffix:+_$suffix}" -- "$@"
 }
