@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 4, criterion 4: steps per second of each algorithm at its defaults (N = 512) on
+# Steps per second of each algorithm at its defaults (N = 512) on
 # InvertedPendulum-v5, vanilla and --crit, one thread. Off-policy: the rate while learning
 # (charts/SPS_learning, after a 1000-step random warm-up; one update per step at the
 # defaults). VPG: charts/SPS over 3 rollouts of 8 x 256 steps.

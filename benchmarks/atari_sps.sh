@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 3, criterion 3: steps per second of ppo_crit.py on ALE/Pong-v5 (N = 512, default
+# Steps per second of ppo_crit.py on ALE/Pong-v5 (N = 512, default
 # settings, one thread per run), vanilla beside --crit on the two cores (this host's speed
 # drifts over minutes, so the two runs share the same machine time; see sps.sh).
 set -euo pipefail

@@ -25,8 +25,11 @@ def tensors(d: dict, prefix: str = "") -> dict[str, torch.Tensor]:
 
 def scalars(run_dir: str) -> dict[str, list[tuple[int, float]]]:
     acc = EventAccumulator(run_dir, size_guidance={"scalars": 0}).Reload()
-    return {tag: [(e.step, e.value) for e in acc.Scalars(tag)]
-            for tag in acc.Tags()["scalars"] if not tag.startswith("charts/SPS")}
+    return {
+        tag: [(e.step, e.value) for e in acc.Scalars(tag)]
+        for tag in acc.Tags()["scalars"]
+        if not tag.startswith("charts/SPS")
+    }
 
 
 def compare(a: str, b: str) -> list[str]:

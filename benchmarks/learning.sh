@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 2, criterion 2 and 3: PPO on InvertedPendulum-v5 with default settings, vanilla and
+# PPO on InvertedPendulum-v5 with default settings, vanilla and
 # --crit, seeds 1-3, 300k steps; two runs at a time, one thread each (a 2-core machine).
 # Usage: bash benchmarks/learning.sh [total_timesteps] [seeds...]
 set -euo pipefail

@@ -49,12 +49,14 @@ def probe(run_dir: str, checkpoint: str) -> str:
     gaps = []
     with torch.no_grad():
         for t in range(window - 1, len(h)):
-            s, _ = actor.core(x[t - window + 1:t + 1], torch.zeros(1, actor.core.hidden_size))
-            gaps.append(float((act(s[-1]) - act(h[t:t + 1])).abs().max() / actor.scale.max()))
+            s, _ = actor.core(x[t - window + 1 : t + 1], torch.zeros(1, actor.core.hidden_size))
+            gaps.append(float((act(s[-1]) - act(h[t : t + 1])).abs().max() / actor.scale.max()))
     gap = f"max {max(gaps):.3f} mean {np.mean(gaps):.3f}" if gaps else "n/a (episode shorter than a window)"
-    return (f"{os.path.basename(run_dir)} {checkpoint} (step {state_dict['global_step']}): episode of {len(h)} "
-            f"steps, |h| max {h.abs().max():.2f} mean {h.abs().mean():.2f}; action gap, own state against a "
-            f"{window}-step recompute from zero, in units of the action scale: {gap}")
+    return (
+        f"{os.path.basename(run_dir)} {checkpoint} (step {state_dict['global_step']}): episode of {len(h)} "
+        f"steps, |h| max {h.abs().max():.2f} mean {h.abs().mean():.2f}; action gap, own state against a "
+        f"{window}-step recompute from zero, in units of the action scale: {gap}"
+    )
 
 
 if __name__ == "__main__":

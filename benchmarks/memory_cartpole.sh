@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 3, criterion 1: memory matters on cleancrit/CartPoleNoVel-v1 (velocities zeroed):
+# Memory matters on cleancrit/CartPoleNoVel-v1 (velocities zeroed):
 # recurrent PPO against the same script with the recurrence cut off (--no-memory), seeds 1-3,
 # 200k steps, two runs at a time with one thread each.
 # Both use 4 epochs per rollout and an entropy bonus of 0.01 (CleanRL's CartPole settings):

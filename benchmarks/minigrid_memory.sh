@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 3, criterion 2: success rate on MiniGrid-MemoryS7-v0 after 500k steps, vanilla and
+# Success rate on MiniGrid-MemoryS7-v0 after 500k steps, vanilla and
 # --crit (seed 1, the two runs side by side with one thread each).
 set -euo pipefail
 cd "$(dirname "$0")/.."

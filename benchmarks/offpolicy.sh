@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 4, criteria 1 and 2: recurrent DDPG / TD3 / SAC on InvertedPendulum-v5, vanilla and
+# Recurrent DDPG / TD3 / SAC on InvertedPendulum-v5, vanilla and
 # --crit, with the CPU-sized settings below (the defaults, N = 512 and 48-step windows of 64
 # sequences at one update per step, are what a GPU user should run).
 # Usage: bash benchmarks/offpolicy.sh "td3 sac ddpg" "1 2 3" [total_timesteps] [parallel runs]

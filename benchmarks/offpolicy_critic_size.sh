@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Issue 4, criteria 1-3 with a larger critic: recurrent TD3 and SAC with 128-unit critic cores
+# Recurrent TD3 and SAC with 128-unit critic cores
 # and 256-wide Q heads (the actor core stays N = 64, windows of 4 burn-in + 8 trained steps, 32
-# windows per update), against issue4.sh's 32-unit critics and 64-wide heads. Two runs at a
+# windows per update), against offpolicy_cpu_sizes.sh's 32-unit critics and 64-wide heads. Two runs at a
 # time, one thread each.
 #   InvertedPendulum-v5, 50k steps, one update per env step: TD3 and SAC, the seeds given
 #   (default "1 2"), and --crit for seed 1

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 4, criterion 3: does the recurrence help on a masked task? Recurrent TD3 (or SAC) on
+# Does the recurrence help on a masked task? Recurrent TD3 (or SAC) on
 # cleancrit/HalfCheetah-P-v5 (positions only) against the same with --no-memory (state zeroed
 # every step, no previous action), 200k steps, one update per 4 env steps, the CPU-sized settings
 # of offpolicy_ip.sh, a deterministic evaluation of 10 episodes every 20,000 steps. Two runs side by side.

@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
-# Issue 4, criteria 1 and 2, with the critics' tanh cores at their own diagonal (since the
-# self-weight fix): recurrent TD3 / SAC / DDPG on InvertedPendulum-v5, 50k steps, one update
-# per env step (DDPG: per 2), a deterministic evaluation of 10 episodes every 5,000 steps.
+# Recurrent TD3 / SAC / DDPG on InvertedPendulum-v5 (the critics' tanh cores at their init's
+# diagonal), 50k steps, one update per env step (DDPG: per 2), a deterministic evaluation of 10 episodes every 5,000 steps.
 # CPU-sized: N = 64 actor core, 128-unit critic cores, 256-wide Q heads (the default width),
 # windows of 4 burn-in + 8 trained steps, 32 windows per update. Two runs at a time, one thread each.
 # Usage: bash benchmarks/offpolicy_ip.sh ["td3 sac ddpg"] ["1 2 3"] ["vanilla crit"] ["extra flags"] [exp-name suffix]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 2, criteria 4 and 5: steps per second of PPO at N = 512, default settings, one thread
+# Steps per second of PPO at N = 512, default settings, one thread
 # per run, same run length. Runs go in pairs, side by side on the two cores, so that both
 # runs of a pair see the same machine: this host's speed drifts by tens of percent over
 # minutes (a vanilla run measured 682 and, 12 minutes later, 409 SPS alone on an idle machine).

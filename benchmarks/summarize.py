@@ -39,21 +39,26 @@ class Args:
 def steps_to(returns, threshold, window):
     vals = np.array([e.value for e in returns])
     for i in range(len(vals)):
-        if i + 1 >= min(window, len(vals)) and vals[max(0, i + 1 - window):i + 1].mean() >= threshold:
+        if i + 1 >= min(window, len(vals)) and vals[max(0, i + 1 - window) : i + 1].mean() >= threshold:
             return returns[i].step
     return None
 
 
 def series(scalars):
     """TensorBoard scalar events as cleancrit.report's Series, for its return_at."""
-    return Series(np.array([e.step for e in scalars]), np.array([e.value for e in scalars], dtype=float),
-                  np.array([e.wall_time for e in scalars]))
+    return Series(
+        np.array([e.step for e in scalars]),
+        np.array([e.value for e in scalars], dtype=float),
+        np.array([e.wall_time for e in scalars]),
+    )
 
 
 def main(args: Args):
-    print(f"| run | steps to mean-{args.window} return >= {args.threshold:g} | final mean-{args.window} "
-          f"return (best) | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
-          f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|")
+    print(
+        f"| run | steps to mean-{args.window} return >= {args.threshold:g} | final mean-{args.window} "
+        f"return (best) | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
+        f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|"
+    )
     for d in sorted(glob.glob(args.pattern)):
         if not os.path.isdir(d):
             continue
@@ -66,9 +71,9 @@ def main(args: Args):
             continue
         rets = ea.Scalars("charts/episodic_return")
         hit = steps_to(rets, args.threshold, args.window)
-        final = np.mean([e.value for e in rets[-args.window:]])
+        final = np.mean([e.value for e in rets[-args.window :]])
         values = np.array([e.value for e in rets])
-        best = max(values[max(0, i + 1 - args.window):i + 1].mean() for i in range(len(values)))
+        best = max(values[max(0, i + 1 - args.window) : i + 1].mean() for i in range(len(values)))
         sps = ea.Scalars("charts/SPS")[-1].value
         p = [ea.Scalars(f"crit/p{m}") for m in (4, 5, 9, 10)]
         props = " ".join(f"{s[0].value:.4f}" for s in p) + " -> " + " ".join(f"{s[-1].value:.4f}" for s in p)
@@ -90,19 +95,28 @@ def main(args: Args):
                     total = json.load(f).get("total_timesteps", total)
             half = max((e for e in ev if e.step <= total // 2), key=lambda e: e.step, default=None)
             half = "n/a" if half is None else f"{half.value:.1f} at {half.step}"
-            evals = (f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
-                     f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
-                     f"best {max(e.value for e in ev):.1f} |")
+            evals = (
+                f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
+                f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
+                f"best {max(e.value for e in ev):.1f} |"
+            )
         at = ""
         if args.at:  # the latest evaluation (a window of 1) and the rolling mean at each step
-            eval_at = (return_at(series(ea.Scalars("charts/eval_return")), args.at, 1)
-                       if "charts/eval_return" in tags else np.full(len(args.at), np.nan))
+            eval_at = (
+                return_at(series(ea.Scalars("charts/eval_return")), args.at, 1)
+                if "charts/eval_return" in tags
+                else np.full(len(args.at), np.nan)
+            )
             mean_at = return_at(series(rets), args.at, args.window)
             for step, e, m in zip(args.at, eval_at, mean_at):
-                at += (f" at {step}: eval {'n/a' if np.isnan(e) else f'{e:.1f}'}, "
-                       f"mean-{args.window} {'n/a' if np.isnan(m) else f'{m:.1f}'} |")
-        print(f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
-              f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}{at}")
+                at += (
+                    f" at {step}: eval {'n/a' if np.isnan(e) else f'{e:.1f}'}, "
+                    f"mean-{args.window} {'n/a' if np.isnan(m) else f'{m:.1f}'} |"
+                )
+        print(
+            f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
+            f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}{at}"
+        )
 
 
 if __name__ == "__main__":

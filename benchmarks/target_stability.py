@@ -31,8 +31,9 @@ def build(N, q, d, signs, gen):
         s = -torch.ones(N, N)
     W = torch.zeros(N, N, dtype=torch.float64)
     W[mutual] = (s * d)[mutual].double()
-    one_way_sign = (torch.where(torch.rand(N, N, generator=gen) < 0.5, 1.0, -1.0) if signs == "random"
-                    else -torch.ones(N, N))
+    one_way_sign = (
+        torch.where(torch.rand(N, N, generator=gen) < 0.5, 1.0, -1.0) if signs == "random" else -torch.ones(N, N)
+    )
     W[one_way] = (one_way_sign * 0.06)[one_way].double()
     W.fill_diagonal_(-d)
     return W
@@ -51,13 +52,19 @@ def main():
             _, stats = crit_core.regularizer(W, cfg)
             spec = crit_core.spectrum_stats(W)
             p = " ".join(f"{v:.3f}" for v in stats["proportions"].tolist())
-            print(f"| {signs} | {d} | {p} | {stats['mean_violation'].item():.2e} | {spec['max_re_eig_W']:+.2f} | "
-                  f"{spec['rho_I_plus_dtW']:.2f} |")
-    floor = torch.sigmoid(torch.tensor(-cfg.motif_amp * cfg.motif_bias ** 2)).item()
-    print(f"soft-adjacency floor: A[i, j] >= sigmoid(-amp * bias^2) = {floor:.3f} even where w_ij = 0, so "
-          f"L_crit weighs every pair, non-edges included")
-    print(f"(for scale: sqrt(N q^2) = {math.sqrt(N * 0.25):.1f}; a symmetric random +-d block of that "
-          f"density has eigenvalues out to about 2 d sqrt(N q^2))")
+            print(
+                f"| {signs} | {d} | {p} | {stats['mean_violation'].item():.2e} | {spec['max_re_eig_W']:+.2f} | "
+                f"{spec['rho_I_plus_dtW']:.2f} |"
+            )
+    floor = torch.sigmoid(torch.tensor(-cfg.motif_amp * cfg.motif_bias**2)).item()
+    print(
+        f"soft-adjacency floor: A[i, j] >= sigmoid(-amp * bias^2) = {floor:.3f} even where w_ij = 0, so "
+        f"L_crit weighs every pair, non-edges included"
+    )
+    print(
+        f"(for scale: sqrt(N q^2) = {math.sqrt(N * 0.25):.1f}; a symmetric random +-d block of that "
+        f"density has eigenvalues out to about 2 d sqrt(N q^2))"
+    )
 
 
 if __name__ == "__main__":

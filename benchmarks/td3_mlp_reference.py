@@ -32,8 +32,9 @@ scale = float(env.action_space.high[0])
 
 
 def mlp(n_in, n_out):
-    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
-                         nn.Linear(hidden, n_out))
+    return nn.Sequential(
+        nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_out)
+    )
 
 
 def policy(net, o):
@@ -65,8 +66,8 @@ for step in range(1, total + 1):
         obs, _ = env.reset()
     if step >= 5000:
         b = torch.as_tensor(replay[np.random.randint(0, n, 256)])
-        o, act = b[:, :obs_dim], b[:, obs_dim:obs_dim + act_dim]
-        rew, done, o2 = b[:, obs_dim + act_dim], b[:, obs_dim + act_dim + 1], b[:, obs_dim + act_dim + 2:]
+        o, act = b[:, :obs_dim], b[:, obs_dim : obs_dim + act_dim]
+        rew, done, o2 = b[:, obs_dim + act_dim], b[:, obs_dim + act_dim + 1], b[:, obs_dim + act_dim + 2 :]
         with torch.no_grad():
             noise = (torch.randn_like(act) * 0.2).clamp(-0.5, 0.5) * scale
             x2 = torch.cat([o2, (policy(actor_t, o2) + noise).clamp(-scale, scale)], 1)

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Issue 4's checks in one queue, in priority order, two runs at a time, one thread each.
+# VPG, DDPG, TD3 and SAC at CPU sizes on InvertedPendulum-v5 and HalfCheetah-P, in one queue, two runs at a time, one thread each.
 # CPU-sized off-policy settings (see README): N = 64 actor core, 32-unit tanh critic cores,
 # 64-wide Q heads, windows of 4 burn-in + 8 trained steps, 32 windows per update. The update
 # ratio is the default (one update per env step) on InvertedPendulum, 1/2 for DDPG and 1/4 on
 # HalfCheetah-P (SAC, then TD3). VPG runs at its defaults (N = 512).
-# Usage: bash benchmarks/issue4.sh [seeds for VPG/TD3/SAC, default "1 2 3"]
+# Usage: bash benchmarks/offpolicy_cpu_sizes.sh [seeds for VPG/TD3/SAC, default "1 2 3"]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-1 2 3}
