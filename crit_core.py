@@ -60,9 +60,19 @@ class ResidualRNN(nn.Module):
     rho ~ 1.6: the state drifts and saturates. The diagonal is not part of the motif graph.
     """
 
-    def __init__(self, input_size: int, hidden_size: int = 512, *, dt: float = 1.0,
-                 init: str = "default", cell: str = "residual", gain: float = 1.0,
-                 esn_radius: float = 1.0, self_weight: float | None = None, input_init: str = "fan_in"):
+    def __init__(
+        self,
+        input_size: int,
+        hidden_size: int = 512,
+        *,
+        dt: float = 1.0,
+        init: str = "default",
+        cell: str = "residual",
+        gain: float = 1.0,
+        esn_radius: float = 1.0,
+        self_weight: float | None = None,
+        input_init: str = "fan_in",
+    ):
         super().__init__()
         if init not in INITS:
             raise ValueError(f"unknown init {init!r}; choose one of {INITS}")
@@ -96,8 +106,14 @@ class ResidualRNN(nn.Module):
     def W(self) -> torch.Tensor:
         return self.weight_hh
 
-    def forward(self, x: torch.Tensor, h: torch.Tensor, starts: torch.Tensor | None = None,
-                return_preact: bool = False, return_trace: bool = False):
+    def forward(
+        self,
+        x: torch.Tensor,
+        h: torch.Tensor,
+        starts: torch.Tensor | None = None,
+        return_preact: bool = False,
+        return_trace: bool = False,
+    ):
         """Run a sequence. x: [T, B, input], h: [B, N] state before the first step,
         starts: [T, B] true where an episode begins at that step (state reset to zero before
         it). Returns (states [T, B, N], last state [B, N]) and, if asked, the pre-activations
@@ -135,9 +151,11 @@ def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> to
     rho = lambda c: spectral_radius(base + dt * c * off)  # noqa: E731
     lo, hi = 0.0, 1.0
     if rho(lo) > radius:
-        raise ValueError(f"esn_radius {radius} is unreachable for the residual core: rho(I + dt W) "
-                         f"is already {rho(lo):.3f} with no off-diagonal weights; set self_weight "
-                         f"to -1/dt")
+        raise ValueError(
+            f"esn_radius {radius} is unreachable for the residual core: rho(I + dt W) "
+            f"is already {rho(lo):.3f} with no off-diagonal weights; set self_weight "
+            f"to -1/dt"
+        )
     while rho(hi) < radius:
         hi *= 2.0
     for _ in range(30):
@@ -191,8 +209,9 @@ def motif_proportions(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) 
     return _proportions_from_counts(motif_counts(W, amp=amp, bias=bias), W.shape[0])
 
 
-def motif_loss(W: torch.Tensor, target: float | torch.Tensor = 0.1, *, amp: float = 1e3,
-               bias: float = 5e-2) -> torch.Tensor:
+def motif_loss(
+    W: torch.Tensor, target: float | torch.Tensor = 0.1, *, amp: float = 1e3, bias: float = 5e-2
+) -> torch.Tensor:
     """L_motif = ||p(W) - m*||^2."""
     return ((motif_proportions(W, amp=amp, bias=bias) - target) ** 2).sum()
 
@@ -237,8 +256,7 @@ def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) 
     return _crit_from_terms(W, W3 * M)[1]
 
 
-def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2,
-                     form: str = "values") -> torch.Tensor:
+def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2, form: str = "values") -> torch.Tensor:
     """L_crit in one of its two forms (see ``_crit_from_terms``): ``values``, the mean squared
     Theorem-2 violation over the soft critical motifs with the motif weights held constant, or
     ``eq18``, sum_k Cri_k / C(N,3) through everything. Both are zero iff w_ij w_ji = w_ii w_jj on
@@ -294,15 +312,20 @@ class CritConfig:
     """tangent vectors of the estimate (more than one: renormalised by QR)"""
 
 
-def variant_name(cfg: CritConfig) -> str:
-    """'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations), or
-    'lyapunov' (the global mode)."""
+def variant_name(cfg: CritConfig, init: str = "default") -> str:
+    """The run's variant, the one name every tool uses (config.json, default exp names, sweeps,
+    reports): 'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations),
+    or 'lyapunov' (the global mode); a core ``init`` other than 'default' is appended
+    ('esn', 'motif+criticality+esn')."""
     if cfg.crit and cfg.crit_mode == "lyapunov":
-        return "lyapunov" if cfg.lambda_lyap else "vanilla"
-    if not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
-        return "vanilla"
-    parts = [n for n, lam in (("motif", cfg.lambda_motif), ("criticality", cfg.lambda_crit)) if lam]
-    return "+".join(parts)
+        variant = "lyapunov" if cfg.lambda_lyap else "vanilla"
+    elif not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
+        variant = "vanilla"
+    else:
+        variant = "+".join(n for n, lam in (("motif", cfg.lambda_motif), ("criticality", cfg.lambda_crit)) if lam)
+    if init == "default":
+        return variant
+    return init if variant == "vanilla" else f"{variant}+{init}"
 
 
 def validate_config(cfg: CritConfig) -> None:
@@ -343,9 +366,13 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     l_motif = ((props - cfg.motif_target) ** 2).sum()
     l_crit, cri = _crit_from_terms(W, motif_weights, cfg.crit_grad)
     loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
-    stats = {"proportions": props.detach(), "counts": counts.detach(),
-             "motif_loss": l_motif.detach(), "criticality_loss": l_crit.detach(),
-             "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach()}
+    stats = {
+        "proportions": props.detach(),
+        "counts": counts.detach(),
+        "motif_loss": l_motif.detach(),
+        "criticality_loss": l_crit.detach(),
+        "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach(),
+    }
     return loss, stats
 
 
@@ -437,12 +464,16 @@ def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
     """rho(I + dt W) (residual map's Jacobian at a fixed point, Fig. 6), max Re eig(W) (0 at
     the edge of the continuous-time system) and rho(W)."""
     eig = torch.linalg.eigvals(W.detach().double())
-    return {"rho_I_plus_dtW": (1.0 + dt * eig).abs().max().item(),
-            "max_re_eig_W": eig.real.max().item(), "rho_W": eig.abs().max().item()}
+    return {
+        "rho_I_plus_dtW": (1.0 + dt * eig).abs().max().item(),
+        "max_re_eig_W": eig.real.max().item(),
+        "rho_W": eig.abs().max().item(),
+    }
 
 
-def lyapunov_estimate(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual",
-                      vectors: int = 1) -> torch.Tensor:
+def lyapunov_estimate(
+    W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual", vectors: int = 1
+) -> torch.Tensor:
     """The largest Lyapunov exponent along recorded trajectories, differentiable (Benettin).
 
     preact: [T, B, N] pre-activations a_t = W h + U x + b along B trajectories. ``vectors``
@@ -459,7 +490,9 @@ def lyapunov_estimate(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, ce
     v = torch.linalg.qr(start)[0] if vectors > 1 else start / start.norm(dim=1, keepdim=True)
     log_growth = W.new_zeros(B)
     for t in range(T):
-        Jv = gate[t].unsqueeze(-1) * (W @ v)  # [B, N, k]
+        # W v for every trajectory as one [B k, N] x [N, N] product (a broadcast W @ v is a
+        # batched product with W copied per trajectory, about 16x slower on a CPU)
+        Jv = gate[t].unsqueeze(-1) * (v.transpose(1, 2) @ W.T).transpose(1, 2)  # [B, N, k]
         Jv = v + dt * Jv if cell == "residual" else Jv
         if vectors > 1:
             v, R = torch.linalg.qr(Jv)
@@ -472,8 +505,9 @@ def lyapunov_estimate(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, ce
 
 
 @torch.no_grad()
-def lyapunov_exponent(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0,
-                      cell: str = "residual", n_rho: int = 4) -> dict[str, float]:
+def lyapunov_exponent(
+    W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual", n_rho: int = 4
+) -> dict[str, float]:
     """Largest Lyapunov exponent along real trajectories (``lyapunov_estimate`` in float64,
     one tangent vector), and the mean spectral radius of J_t on ``n_rho`` states spread along
     the path."""
@@ -490,8 +524,9 @@ def lyapunov_exponent(W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0,
 
 
 @torch.no_grad()
-def motif_scatter(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2,
-                  max_points: int = 4000) -> tuple[torch.Tensor, torch.Tensor]:
+def motif_scatter(
+    W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2, max_points: int = 4000
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Fig. 5 data: for every mutual pair (i<j, hardened) that sits in at least one critical
     motif, (w_ij w_ji, w_ii w_jj). At most ``max_points`` pairs, evenly subsampled."""
     W3, M = _pair_masks_and_paths(W.detach(), amp, bias)
@@ -517,9 +552,15 @@ def regularizer_scalars(stats: dict) -> dict[str, float]:
     return out
 
 
-def diagnostics(W: torch.Tensor, cfg: CritConfig, *, dt: float = 1.0, cell: str = "residual",
-                preact: torch.Tensor | None = None,
-                hidden: torch.Tensor | None = None) -> dict[str, float]:
+def diagnostics(
+    W: torch.Tensor,
+    cfg: CritConfig,
+    *,
+    dt: float = 1.0,
+    cell: str = "residual",
+    preact: torch.Tensor | None = None,
+    hidden: torch.Tensor | None = None,
+) -> dict[str, float]:
     """Every diagnostic of docs/METHOD.md §5, as floats keyed by name (log under ``crit/``):
     proportions p4..p10 and soft counts, both losses, mean violation, the spectra, the share of
     Fig. 5's motif pairs in quadrants I and III (``scatter_q13``), and, when

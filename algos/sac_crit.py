@@ -11,7 +11,7 @@ windows of ``burn_in + seq_len`` steps from a sequence replay buffer (cleancrit/
 recomputed from zero with a masked burn-in, resets at episode starts); a tanh-squashed Gaussian
 policy, clipped double Q and automatic entropy tuning as in Haarnoja et al. (2018).
 
-Checkpoints (cleancrit/checkpoint.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
+Checkpoints (cleancrit/run.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
 env steps (default 10,000) and at the end, taken at a step boundary (after the step's learning
 update), with the networks (target networks included), the optimisers, the entropy coefficient,
 the replay buffer (its filled part), the RNG states (the replay buffer's and the warm-up
@@ -26,14 +26,10 @@ action).
 from __future__ import annotations
 
 import copy
-import math
 import dataclasses
-import json
+import math
 import os
-import random
-import sys
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -44,13 +40,14 @@ import torch.nn as nn
 import tyro
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_state, kept, parse_cli,
-                                  rng_state, save_checkpoint, set_env_state, set_rng_state, summary_writer,
-                                  write_done)
+from cleancrit import cli
+from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
-from cleancrit.replay import SequenceReplayBuffer, actor_window, core_starts, loss_mask, step_from, unroll
+from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, step_from, unroll
+from cleancrit.replay import SequenceReplayBuffer
+from cleancrit.run import Run
 
 
 @dataclass
@@ -169,25 +166,61 @@ class Args:
     """episodes per evaluation"""
 
 
-MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "log_every", "diag_every", "threads", "cuda",
-                        "save_model", "eval_every", "eval_episodes")
-PRESETS = {"paper": dict(policy_lr=3e-5, q_lr=3e-5, batch_size=64, tau=0.005, gamma=0.99,
-                         max_episode_steps=10_000, **crit_core.PAPER_CORE,
-                         reg=crit_core.CritConfig(**crit_core.PAPER_REG))}
+MAY_CHANGE_ON_RESUME = (
+    "total_timesteps",
+    "checkpoint_every",
+    "log_every",
+    "diag_every",
+    "threads",
+    "cuda",
+    "save_model",
+    "eval_every",
+    "eval_episodes",
+)
+PRESETS = {
+    "paper": dict(
+        policy_lr=3e-5,
+        q_lr=3e-5,
+        batch_size=64,
+        tau=0.005,
+        gamma=0.99,
+        max_episode_steps=10_000,
+        **crit_core.PAPER_CORE,
+        reg=crit_core.CritConfig(**crit_core.PAPER_REG),
+    )
+}
 
 
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return parse_cli(Args, "sac", MAY_CHANGE_ON_RESUME, PRESETS)
+    return cli.parse_cli(Args, "sac", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    positive = ("total_timesteps", "policy_lr", "q_lr", "alpha", "num_envs", "buffer_size", "batch_size", "seq_len",
-                "train_every", "policy_frequency", "hidden_size", "q_hidden_size", "dt", "log_every", "diag_every", "threads",
-                "critic_hidden_size", "max_episode_steps", "eval_episodes")
-    check_run_args(args, positive, ("policy_lr", "q_lr"))
+    positive = (
+        "total_timesteps",
+        "policy_lr",
+        "q_lr",
+        "alpha",
+        "num_envs",
+        "buffer_size",
+        "batch_size",
+        "seq_len",
+        "train_every",
+        "policy_frequency",
+        "hidden_size",
+        "q_hidden_size",
+        "dt",
+        "log_every",
+        "diag_every",
+        "threads",
+        "critic_hidden_size",
+        "max_episode_steps",
+        "eval_episodes",
+    )
+    cli.check_run_args(args, positive, ("policy_lr", "q_lr"))
     if not 0.0 <= args.gamma <= 1.0:
         raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
     for name in ("eval_every", "burn_in", "learning_starts"):
@@ -211,10 +244,15 @@ class Actor(nn.Module):
 
     def __init__(self, in_dim, action_space, args: Args):
         super().__init__()
-        self.core = crit_core.ResidualRNN(in_dim, args.hidden_size, dt=args.dt, init=args.init,
-                                          cell=args.cell,
-                                          input_init=args.input_init,
-                                          self_weight=args.self_weight if args.cell == "residual" else None)
+        self.core = crit_core.ResidualRNN(
+            in_dim,
+            args.hidden_size,
+            dt=args.dt,
+            init=args.init,
+            cell=args.cell,
+            input_init=args.input_init,
+            self_weight=args.self_weight if args.cell == "residual" else None,
+        )
         self.mean = nn.Linear(args.hidden_size, action_space.shape[0])
         self.log_std = nn.Linear(args.hidden_size, action_space.shape[0])
         self.register_buffer("scale", torch.tensor((action_space.high - action_space.low) / 2, dtype=torch.float32))
@@ -227,8 +265,12 @@ class Actor(nn.Module):
         u = mean + log_std.exp() * torch.randn_like(mean)
         y = torch.tanh(u)
         # log N(u; mean, std) minus the log-Jacobian of the squashing a = center + scale * tanh(u)
-        log_prob = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
-                    - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)).sum(-1)
+        log_prob = (
+            -0.5 * ((u - mean) / log_std.exp()) ** 2
+            - log_std
+            - 0.5 * math.log(2 * math.pi)
+            - torch.log(self.scale * (1 - y.pow(2)) + 1e-6)
+        ).sum(-1)
         return y * self.scale + self.center, log_prob
 
     def deterministic(self, states):
@@ -242,9 +284,14 @@ class Critic(nn.Module):
     def __init__(self, in_dim, action_dim, args: Args):
         super().__init__()
         n = args.critic_hidden_size or args.hidden_size
-        self.core = crit_core.ResidualRNN(in_dim, n, dt=args.dt, cell=args.critic_cell,
-                                          input_init=args.input_init,
-                                          self_weight=args.self_weight if args.critic_cell == "residual" else None)
+        self.core = crit_core.ResidualRNN(
+            in_dim,
+            n,
+            dt=args.dt,
+            cell=args.critic_cell,
+            input_init=args.input_init,
+            self_weight=args.self_weight if args.critic_cell == "residual" else None,
+        )
         m = args.q_hidden_size
         self.q = nn.Sequential(nn.Linear(n + action_dim, m), nn.ReLU(), nn.Linear(m, m), nn.ReLU(), nn.Linear(m, 1))
 
@@ -264,8 +311,7 @@ def log_diagnostics(writer, actor, args, step, x, starts):
     """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/, along a replayed window."""
     with torch.no_grad():
         states, preact = unroll(actor.core, x, starts, args.memory, return_preact=True)
-    diag = crit_core.diagnostics(actor.core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
-                                 hidden=states)
+    diag = crit_core.diagnostics(actor.core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=states)
     for k, v in diag.items():
         writer.add_scalar(f"crit/{k}", v, step)
     return diag
@@ -273,8 +319,10 @@ def log_diagnostics(writer, actor, args, step, x, starts):
 
 def save(run_dir, nets, args, global_step):
     path = f"{run_dir}/model.pt"
-    torch.save({k: v.state_dict() for k, v in nets.items()} |
-               {"args": dataclasses.asdict(args), "global_step": global_step}, path + ".tmp")
+    torch.save(
+        {k: v.state_dict() for k, v in nets.items()} | {"args": dataclasses.asdict(args), "global_step": global_step},
+        path + ".tmp",
+    )
     os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
     return path
 
@@ -289,8 +337,10 @@ class Policy:
 
     def initial_state(self, num_envs: int):
         device = self.actor.scale.device
-        return (torch.zeros(num_envs, self.actor.core.hidden_size, device=device),
-                torch.zeros(num_envs, self.actor.scale.shape[0], device=device))
+        return (
+            torch.zeros(num_envs, self.actor.core.hidden_size, device=device),
+            torch.zeros(num_envs, self.actor.scale.shape[0], device=device),
+        )
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, state, starts: torch.Tensor):
@@ -305,7 +355,7 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the actor of a checkpoint (or model.pt), on the CPU."""
-    args = args_from_dict(Args, checkpoint["args"])
+    args = cli.args_from_dict(Args, checkpoint["args"])
     act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
     in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
     actor = Actor(in_dim, act_space, args)
@@ -316,29 +366,25 @@ def load_policy(checkpoint: dict, envs) -> Policy:
 def train(args: Args, resume: dict | None = None):
     """Train a new run, or continue ``resume`` (a checkpoint from load_checkpoint) in its run
     directory ``args.resume`` up to ``args.total_timesteps``."""
-    variant = crit_core.variant_name(args.reg)
-    exp_name = args.exp_name or f"sac_{variant}" + ("" if args.init == "default" else f"_{args.init}")
-    if resume:
-        run_name, run_dir = resume["run_name"], os.path.normpath(args.resume)
-        if resume["global_step"] >= args.total_timesteps:
-            print(f"{run_dir} is already at step {resume['global_step']} of {args.total_timesteps}; "
-                  f"nothing to do", flush=True)
-            return run_dir
-    else:
-        run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
-        run_dir = f"runs/{run_name}"
+    run = Run(args, "sac", resume, stop_unit="step")  # name, directory, counters: cleancrit/run.py
+    if resume and resume["global_step"] >= args.total_timesteps:
+        print(
+            f"{run.dir} is already at step {resume['global_step']} of {args.total_timesteps}; nothing to do", flush=True
+        )
+        return run.dir
 
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    torch.set_num_threads(args.threads)
-    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+    device = run.seed()
 
-    envs = make_vector_env(args.env_id, args.num_envs, args.seed, normalize=False, run_dir=run_dir,
-                           capture_video=args.capture_video, max_episode_steps=args.max_episode_steps,
-                           sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std,
-                                             dropout_p=args.sensor_dropout_p))
+    envs = make_vector_env(
+        args.env_id,
+        args.num_envs,
+        args.seed,
+        normalize=False,
+        run_dir=run.dir,
+        capture_video=args.capture_video,
+        max_episode_steps=args.max_episode_steps,
+        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
+    )
     if not isinstance(envs.single_action_space, gym.spaces.Box):
         raise ValueError(f"{args.env_id}: SAC needs continuous (Box) actions, got {envs.single_action_space}")
     obs_shape = envs.single_observation_space.shape
@@ -357,8 +403,14 @@ def train(args: Args, resume: dict | None = None):
     log_alpha = torch.tensor(math.log(args.alpha), device=device, requires_grad=args.autotune)
     alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
     stored_states = args.actor_state == "stored"
-    rb = SequenceReplayBuffer(args.buffer_size, args.num_envs, obs_shape, act_dim, seed=args.seed,
-                              state_size=args.hidden_size if stored_states else 0)
+    rb = SequenceReplayBuffer(
+        args.buffer_size,
+        args.num_envs,
+        obs_shape,
+        act_dim,
+        seed=args.seed,
+        state_size=args.hidden_size if stored_states else 0,
+    )
     window = args.burn_in + args.seq_len
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
@@ -376,22 +428,7 @@ def train(args: Args, resume: dict | None = None):
             log_alpha.copy_(resume["log_alpha"])
         rb.load_state_dict(resume["replay"])  # its filled part and its sampling generator
 
-    os.makedirs(run_dir, exist_ok=True)
-    # on resume, points the previous process logged after its last checkpoint are purged
-    writer = summary_writer(run_dir, resume_step=resume["global_step"] if resume else None)
-    config = dataclasses.asdict(args) | {"algo": "sac", "variant": variant, "run_name": run_name}
-    if not resume:
-        writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
-                        "\n".join(f"|{k}|{v}|" for k, v in config.items()))
-    elif os.path.exists(f"{run_dir}/done.json"):  # an extended run is not done any more
-        os.remove(f"{run_dir}/done.json")
-    with open(f"{run_dir}/config.json", "w") as f:
-        json.dump(config, f, indent=2)
-    print(f"run {run_name}: {variant}, N={args.hidden_size}, {args.total_timesteps} steps, "
-          f"device {device}; tensorboard --logdir runs", flush=True)
-    if resume:
-        print(f"resuming from {resume['path']} at step {resume['global_step']} ({resume['num_updates']} "
-              f"updates); the envs restart their episodes", flush=True)
+    writer = run.open(f"{args.total_timesteps} steps", f"{resume['num_updates']} updates" if resume else "")
 
     # counters (restored on resume)
     E = args.num_envs
@@ -399,8 +436,6 @@ def train(args: Args, resume: dict | None = None):
     num_updates = resume["num_updates"] if resume else 0
     next_log, next_diag = (resume["next_log"], resume["next_diag"]) if resume else (args.log_every, 0)
     reg.stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
-    recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
-    wall_before = resume["wall_time_s"] if resume else 0.0  # training time of earlier sessions
     # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
     # actor's state, the previous action and the start flags are re-initialised.
     warmup_rng = np.random.default_rng(args.seed)
@@ -413,48 +448,56 @@ def train(args: Args, resume: dict | None = None):
         set_rng_state(resume["rng"])  # last: building the nets and envs drew from the RNGs
     else:
         log_motif_scatter(writer, actor.core.W, args.reg, 0, "before")
-    start_time, session_start_step = time.time(), global_step
     # charts/SPS_learning counts from this session's start, or from its first update
-    learn_start = (start_time, global_step) if resume and resume["learn_start"] is not None else None
-    last_checkpoint = resume["global_step"] if resume else None
+    learn_start = (time.time(), global_step) if resume and resume["learn_start"] is not None else None
     every = args.checkpoint_every
     next_checkpoint = (global_step // every + 1) * every if every else None
     last_window, diag_step = None, None  # the latest learning window, for the final diagnostics
 
     def checkpoint():
         """Everything the loop needs to continue from this step boundary, to checkpoint.pt."""
-        save_checkpoint(run_dir, {
-            "algo": "sac", "args": dataclasses.asdict(args), "run_name": run_name,
-            "global_step": global_step, "num_updates": num_updates, "next_log": next_log,
-            "next_diag": next_diag, "learn_start": None if learn_start is None else learn_start[1],
-            "models": {name: net.state_dict() for name, net in nets.items()},
-            "log_alpha": log_alpha.detach().clone(),
-            "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
-            "replay": rb.state_dict(), "warmup_rng": warmup_rng.bit_generator.state,
-            "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(recent_returns),
-            "diag": diag, "reg_stats": reg.stats, "wall_time_s": wall_before + time.time() - start_time},
-            writer=writer)
-        return global_step
+        return run.checkpoint(
+            {
+                "num_updates": num_updates,
+                "next_log": next_log,
+                "next_diag": next_diag,
+                "learn_start": None if learn_start is None else learn_start[1],
+                "models": {name: net.state_dict() for name, net in nets.items()},
+                "log_alpha": log_alpha.detach().clone(),
+                "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
+                "replay": rb.state_dict(),
+                "warmup_rng": warmup_rng.bit_generator.state,
+                "env_state": env_state(envs),
+                "diag": diag,
+                "reg_stats": reg.stats,
+            },
+            global_step,
+        )
 
     evaluator = TrainingEvaluator(args)
     if resume:  # the previous process evaluated this step before its checkpoint
         evaluator.last_step = global_step
-    stop = StopFlag("step").install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally
-    completed = False
-    try:
+    with run.guard(
+        lambda: global_step,
+        save_model=lambda: save(run.dir, nets, args, global_step),
+        close=(envs.close, evaluator.close),
+    ):
         while global_step < args.total_timesteps:
             # A step boundary: the previous env step and its learning update are complete.
-            if evaluator.due(global_step) and not stop.requested:
+            if evaluator.due(global_step) and not run.stop.requested:
                 evaluator(Policy(actor, args), writer, global_step)
-            if stop.requested or (every and global_step >= next_checkpoint):
-                last_checkpoint = checkpoint()
+            if run.stop.requested or (every and global_step >= next_checkpoint):
+                checkpoint()
                 next_checkpoint = (global_step // every + 1) * every if every else None
-                if stop.requested:  # says how to resume; exit 128 + signal
-                    stop.exit(sys.argv[0], run_dir, global_step)
+                if run.stop.requested:  # says how to resume; exit 128 + signal
+                    run.stop_now(global_step)
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
-                x = core_input(torch.as_tensor(obs, dtype=torch.float32, device=device),
-                               torch.as_tensor(prev_action, device=device), args)
+                x = core_input(
+                    torch.as_tensor(obs, dtype=torch.float32, device=device),
+                    torch.as_tensor(prev_action, device=device),
+                    args,
+                )
                 reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
                 entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
                 s, h = actor.core(x[None], h, reset[None])
@@ -474,11 +517,7 @@ def train(args: Args, resume: dict | None = None):
                 what = "the reward" if not np.isfinite(reward).all() else "the observation"
                 raise FloatingPointError(f"{what} went non-finite at step {global_step}")
             rb.add(obs, prev_action, action, reward, real_next_obs, term, start, actor_state=entering)
-            if "_episode" in infos:
-                for i in np.flatnonzero(infos["_episode"]):
-                    recent_returns.append(float(infos["episode"]["r"][i]))
-                    writer.add_scalar("charts/episodic_return", infos["episode"]["r"][i], global_step)
-                    writer.add_scalar("charts/episodic_length", infos["episode"]["l"][i], global_step)
+            run.log_episodes(infos, global_step)
             obs, start = next_obs, ended
             prev_action = np.where(ended[:, None], 0.0, action).astype(np.float32)
 
@@ -497,14 +536,24 @@ def train(args: Args, resume: dict | None = None):
             actor_update = (num_updates + 1) % args.policy_frequency == 0
             # One actor unroll serves both the policy loss (with gradient) and, detached, the
             # next actions of the TD target (SAC has no target actor).
-            s_a, trace_a = (None, None) if not actor_update else \
-                (unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True) if reg.lyapunov  # the trace only when used
-                 else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None))
+            s_a, trace_a = (
+                (None, None)
+                if not actor_update
+                else (
+                    unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
+                    if reg.lyapunov  # the trace only when used
+                    else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None)
+                )
+            )
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
                 next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))
-                q_next = torch.min(*(qf(step_from(qf.core, unroll(qf.core, x, starts, args.memory), x_next, args.memory),
-                                        next_action) for qf in (qf1_target, qf2_target)))
+                q_next = torch.min(
+                    *(
+                        qf(next_states(qf.core, x, starts, x_next, args.memory), next_action)
+                        for qf in (qf1_target, qf2_target)
+                    )
+                )
                 target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * (q_next - alpha * next_log_prob)
             s_q1, s_q2 = unroll(qf1.core, x, starts, args.memory), unroll(qf2.core, x, starts, args.memory)
             q1, q2 = qf1(s_q1, b["action"]), qf2(s_q2, b["action"])
@@ -561,47 +610,24 @@ def train(args: Args, resume: dict | None = None):
                 if reg.stats is not None:
                     for k, v in crit_core.regularizer_scalars(reg.stats).items():
                         writer.add_scalar(f"crit/{k}", v, global_step)
-                sps = int((global_step - session_start_step) / (time.time() - start_time))
-                writer.add_scalar("charts/SPS", sps, global_step)
                 if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
-                    writer.add_scalar("charts/SPS_learning", (global_step - learn_start[1]) /
-                                      (time.time() - learn_start[0]), global_step)
-                ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
-                props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
-                print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
-                      f"p4..p10 {props} | rho(I+dtW) {diag.get('rho_I_plus_dtW', float('nan')):.3f}", flush=True)
+                    writer.add_scalar(
+                        "charts/SPS_learning",
+                        (global_step - learn_start[1]) / (time.time() - learn_start[0]),
+                        global_step,
+                    )
+                run.progress(global_step, diag)
         if last_window is not None and diag_step != global_step:  # the final diagnostics
             diag = log_diagnostics(writer, actor, args, global_step, *last_window)
         log_motif_scatter(writer, actor.core.W, args.reg, global_step, "after")
         if args.eval_every and evaluator.last_step != global_step:
             evaluator(Policy(actor, args), writer, global_step)
-        last_checkpoint = checkpoint()
-        completed = True
-    except FloatingPointError as e:  # nothing non-finite was checkpointed
-        raise FloatingPointError(f"{e}; stopped, {kept(run_dir, last_checkpoint)}") from None
-    except KeyboardInterrupt:  # a second SIGINT/SIGTERM: stop at once
-        stop.interrupted(sys.argv[0], run_dir, global_step, last_checkpoint)
-    finally:  # whatever happened, what was trained so far stays on disk
-        stop.restore()
-        if args.save_model:
-            print(f"saved {save(run_dir, nets, args, global_step)}", flush=True)
-        if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
-            write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
-        writer.close()
-        envs.close()
-        evaluator.close()
-    return run_dir
+        checkpoint()
+    return run.dir
 
 
 def main():
-    try:
-        args, resume = parse_args()
-        validate(args)
-        train(args, resume)
-    except (ValueError, FloatingPointError) as e:
-        sys.exit(f"sac_crit.py: error: {e}")
-    except KeyboardInterrupt:
-        sys.exit("sac_crit.py: interrupted before training started")
+    cli.main(parse_args, validate, train)
 
 
 if __name__ == "__main__":

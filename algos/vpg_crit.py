@@ -11,7 +11,7 @@ critic each own a recurrent core (crit_core.ResidualRNN); only the actor's core 
 Training is truncated backprop through time over chunks of ``seq_len`` steps, starting from the
 hidden states stored during the rollout and zeroing the state wherever an episode starts.
 
-Checkpoints (cleancrit/checkpoint.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
+Checkpoints (cleancrit/run.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
 updates and at the end, with the networks, both optimisers, normalisation statistics, RNG states
 and counters. SIGTERM/SIGINT stop at the next update boundary with a checkpoint (exit code
 143/130); --resume re-creates and resets the envs (in-flight episodes restart: hidden states
@@ -22,12 +22,7 @@ contract of ``python -m cleancrit.evaluate``.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
-import random
-import sys
-import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -39,11 +34,11 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit.checkpoint import (StopFlag, args_from_dict, check_run_args, env_state, kept, parse_cli,
-                                  rng_state, save_checkpoint, set_env_state, set_rng_state, summary_writer,
-                                  write_done)
+from cleancrit import cli
+from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import log_motif_scatter
+from cleancrit.run import Run
 
 
 @dataclass
@@ -144,30 +139,53 @@ class Args:
 
     # Criticality regularizer (crit_core.CritConfig): --crit, --lambda-motif, ...
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(
-        default_factory=lambda: crit_core.CritConfig(reg_every=1))
+        default_factory=lambda: crit_core.CritConfig(reg_every=1)
+    )
     """criticality regularizer (with one policy step per rollout, it runs on every step)"""
     diag_every: int = 10
     """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
 
 
 MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "diag_every", "threads", "cuda", "save_model")
-PRESETS = {"paper": dict(learning_rate=3e-5, num_envs=1, num_steps=2048, gamma=0.98,
-                         max_episode_steps=10_000, **crit_core.PAPER_CORE,
-                         reg=crit_core.CritConfig(**crit_core.PAPER_REG))}
+PRESETS = {
+    "paper": dict(
+        learning_rate=3e-5,
+        num_envs=1,
+        num_steps=2048,
+        gamma=0.98,
+        max_episode_steps=10_000,
+        **crit_core.PAPER_CORE,
+        reg=crit_core.CritConfig(**crit_core.PAPER_REG),
+    )
+}
 
 
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return parse_cli(Args, "vpg", MAY_CHANGE_ON_RESUME, PRESETS)
+    return cli.parse_cli(Args, "vpg", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    positive = ("total_timesteps", "learning_rate", "vf_learning_rate", "num_envs", "num_steps", "seq_len",
-                "num_minibatches", "vf_epochs", "hidden_size", "dt", "diag_every", "threads",
-                "max_grad_norm", "critic_hidden_size", "max_episode_steps")
-    check_run_args(args, positive, ("learning_rate", "vf_learning_rate"))
+    positive = (
+        "total_timesteps",
+        "learning_rate",
+        "vf_learning_rate",
+        "num_envs",
+        "num_steps",
+        "seq_len",
+        "num_minibatches",
+        "vf_epochs",
+        "hidden_size",
+        "dt",
+        "diag_every",
+        "threads",
+        "max_grad_norm",
+        "critic_hidden_size",
+        "max_episode_steps",
+    )
+    cli.check_run_args(args, positive, ("learning_rate", "vf_learning_rate"))
     for name in ("gamma", "gae_lambda"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise ValueError(f"--{name.replace('_', '-')} must be in [0, 1], got {getattr(args, name)}")
@@ -175,8 +193,10 @@ def validate(args: Args) -> None:
         raise ValueError(f"--seq-len {args.seq_len} must divide --num-steps {args.num_steps}")
     num_seqs = args.num_envs * args.num_steps // args.seq_len
     if args.num_minibatches > num_seqs:
-        raise ValueError(f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
-                         f"of length {args.seq_len} in a rollout")
+        raise ValueError(
+            f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
+            f"of length {args.seq_len} in a rollout"
+        )
     for name in ("flicker_p", "sensor_dropout_p"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
@@ -201,9 +221,14 @@ class Encoder(nn.Module):
             return
         channels = 1 if len(obs_shape) == 2 else obs_shape[-1]
         self.cnn = nn.Sequential(
-            layer_init(nn.Conv2d(channels, 32, 8, stride=4)), nn.ReLU(),
-            layer_init(nn.Conv2d(32, 64, 4, stride=2)), nn.ReLU(),
-            layer_init(nn.Conv2d(64, 64, 3, stride=1)), nn.ReLU(), nn.Flatten())
+            layer_init(nn.Conv2d(channels, 32, 8, stride=4)),
+            nn.ReLU(),
+            layer_init(nn.Conv2d(32, 64, 4, stride=2)),
+            nn.ReLU(),
+            layer_init(nn.Conv2d(64, 64, 3, stride=1)),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
         with torch.no_grad():
             self.out_dim = self.cnn(torch.zeros(1, channels, *obs_shape[:2])).shape[1]
 
@@ -218,8 +243,12 @@ class Encoder(nn.Module):
 
 def core_settings(args: Args, cell: str) -> dict:
     """A core's init settings; the self-weight goes to residual cells only (see --self-weight)."""
-    return dict(dt=args.dt, init=args.init, input_init=args.input_init,
-                self_weight=args.self_weight if cell == "residual" else None)
+    return dict(
+        dt=args.dt,
+        init=args.init,
+        input_init=args.input_init,
+        self_weight=args.self_weight if cell == "residual" else None,
+    )
 
 
 class Agent(nn.Module):
@@ -227,10 +256,12 @@ class Agent(nn.Module):
         super().__init__()
         self.encoder = Encoder(obs_shape)  # shared by actor and critic
         critic_size = args.critic_hidden_size or args.hidden_size
-        self.actor_core = crit_core.ResidualRNN(self.encoder.out_dim, args.hidden_size, cell=args.cell,
-                                                **core_settings(args, args.cell))  # the regularized core
-        self.critic_core = crit_core.ResidualRNN(self.encoder.out_dim, critic_size, cell=args.critic_cell,
-                                                 **core_settings(args, args.critic_cell))
+        self.actor_core = crit_core.ResidualRNN(
+            self.encoder.out_dim, args.hidden_size, cell=args.cell, **core_settings(args, args.cell)
+        )  # the regularized core
+        self.critic_core = crit_core.ResidualRNN(
+            self.encoder.out_dim, critic_size, cell=args.critic_cell, **core_settings(args, args.critic_cell)
+        )
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
         self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
@@ -276,8 +307,7 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
         with torch.no_grad():
             preact = agent.encoder(obs) @ core.weight_ih.T + core.bias + h_prev @ core.W.T
         hidden = h_prev
-    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact,
-                                 hidden=hidden)
+    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden)
     for k, v in diag.items():
         writer.add_scalar(f"crit/{k}", v, step)
     return diag
@@ -285,8 +315,15 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
 
 def save(run_dir, agent, args, envs, global_step):
     path = f"{run_dir}/model.pt"
-    torch.save({"model": agent.state_dict(), "args": dataclasses.asdict(args),
-                "obs_rms": obs_rms_state(envs), "global_step": global_step}, path + ".tmp")
+    torch.save(
+        {
+            "model": agent.state_dict(),
+            "args": dataclasses.asdict(args),
+            "obs_rms": obs_rms_state(envs),
+            "global_step": global_step,
+        },
+        path + ".tmp",
+    )
     os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
     return path
 
@@ -311,7 +348,7 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
-    args = args_from_dict(Args, checkpoint["args"])
+    args = cli.args_from_dict(Args, checkpoint["args"])
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
     agent.load_state_dict(checkpoint["model"])
     return Policy(agent.eval(), args)
@@ -320,32 +357,29 @@ def load_policy(checkpoint: dict, envs) -> Policy:
 def train(args: Args, resume: dict | None = None):
     """Train a new run, or continue ``resume`` (a checkpoint from load_checkpoint) in its run
     directory ``args.resume`` up to ``args.total_timesteps``."""
-    variant = crit_core.variant_name(args.reg)
-    exp_name = args.exp_name or f"vpg_{variant}" + ("" if args.init == "default" else f"_{args.init}")
-    if resume:
-        run_name, run_dir = resume["run_name"], os.path.normpath(args.resume)
-    else:
-        run_name = f"{args.env_id.replace('/', '-').replace(':', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
-        run_dir = f"runs/{run_name}"
+    run = Run(args, "vpg", resume)  # name, directory, counters: cleancrit/run.py
     batch_size = args.num_envs * args.num_steps
     num_updates = max(1, args.total_timesteps // batch_size)
     if resume and resume["update"] >= num_updates:
-        print(f"{run_dir} is already at step {resume['global_step']} (update {resume['update']} of "
-              f"{num_updates}); nothing to do", flush=True)
-        return run_dir
+        print(
+            f"{run.dir} is already at step {resume['global_step']} (update {resume['update']} of "
+            f"{num_updates}); nothing to do",
+            flush=True,
+        )
+        return run.dir
 
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
-    torch.backends.cudnn.deterministic = args.torch_deterministic
-    torch.set_num_threads(args.threads)
-    device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
+    device = run.seed()
 
-    envs = make_vector_env(args.env_id, args.num_envs, args.seed, gamma=args.gamma,
-                           run_dir=run_dir, capture_video=args.capture_video,
-                           max_episode_steps=args.max_episode_steps,
-                           sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std,
-                                             dropout_p=args.sensor_dropout_p))
+    envs = make_vector_env(
+        args.env_id,
+        args.num_envs,
+        args.seed,
+        gamma=args.gamma,
+        run_dir=run.dir,
+        capture_video=args.capture_video,
+        max_episode_steps=args.max_episode_steps,
+        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
+    )
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     critic_modules = (agent.critic_core, agent.critic_head)
@@ -365,22 +399,7 @@ def train(args: Args, resume: dict | None = None):
         for name, opt in optimizers.items():
             opt.load_state_dict(resume["optimizers"][name])
 
-    os.makedirs(run_dir, exist_ok=True)
-    # on resume, points the previous process logged after its last checkpoint are purged
-    writer = summary_writer(run_dir, resume_step=resume["global_step"] if resume else None)
-    config = dataclasses.asdict(args) | {"algo": "vpg", "variant": variant, "run_name": run_name}
-    if not resume:
-        writer.add_text("hyperparameters", "|param|value|\n|-|-|\n" +
-                        "\n".join(f"|{k}|{v}|" for k, v in config.items()))
-    elif os.path.exists(f"{run_dir}/done.json"):  # an extended run is not done any more
-        os.remove(f"{run_dir}/done.json")
-    with open(f"{run_dir}/config.json", "w") as f:
-        json.dump(config, f, indent=2)
-    print(f"run {run_name}: {variant}, N={args.hidden_size}, {num_updates} updates of {batch_size} "
-          f"steps, device {device}; tensorboard --logdir runs", flush=True)
-    if resume:
-        print(f"resuming from {resume['path']} at step {resume['global_step']} (update "
-              f"{resume['update']}); the envs restart their episodes", flush=True)
+    writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {resume['update']}" if resume else "")
 
     # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
@@ -396,8 +415,6 @@ def train(args: Args, resume: dict | None = None):
     # and its episodes restart: zero hidden states, every env at an episode start
     global_step = resume["global_step"] if resume else 0
     first_update = resume["update"] + 1 if resume else 1
-    recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
-    wall_before = resume["wall_time_s"] if resume else 0.0  # training time of earlier sessions
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
@@ -407,22 +424,23 @@ def train(args: Args, resume: dict | None = None):
     else:
         log_motif_scatter(writer, agent.actor_core.W, args.reg, 0, "before")
         diag = log_diagnostics(writer, agent, args, 0)
-    start_time, session_start_step = time.time(), global_step
-    last_checkpoint = resume["global_step"] if resume else None
 
     def checkpoint(update):
         """Everything the loop needs to continue after ``update``, atomically to checkpoint.pt."""
-        save_checkpoint(run_dir, {
-            "algo": "vpg", "args": dataclasses.asdict(args), "run_name": run_name,
-            "global_step": global_step, "update": update, "model": agent.state_dict(),
-            "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
-            "env_state": env_state(envs), "rng": rng_state(), "recent_returns": list(recent_returns),
-            "diag": diag, "wall_time_s": wall_before + time.time() - start_time}, writer=writer)
-        return global_step
+        return run.checkpoint(
+            {
+                "update": update,
+                "model": agent.state_dict(),
+                "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
+                "env_state": env_state(envs),
+                "diag": diag,
+            },
+            global_step,
+        )
 
-    stop = StopFlag().install()  # SIGTERM/SIGINT set stop.requested; handlers restored in finally
-    completed = False
-    try:
+    with run.guard(
+        lambda: global_step, save_model=lambda: save(run.dir, agent, args, envs, global_step), close=(envs.close,)
+    ):
         for update in range(first_update, num_updates + 1):
             if args.anneal_lr:
                 frac = 1.0 - (update - 1.0) / num_updates
@@ -449,8 +467,9 @@ def train(args: Args, resume: dict | None = None):
                 reward = torch.as_tensor(reward, dtype=torch.float32, device=device)
                 idx = np.flatnonzero(trunc & ~term)  # time-limit ends (not true terminations)
                 if len(idx):  # bootstrap them from the true last observation
-                    final = torch.tensor(np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]),
-                                         device=device)
+                    final = torch.tensor(
+                        np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]), device=device
+                    )
                     with torch.no_grad():
                         h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
                         s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_final)
@@ -461,11 +480,7 @@ def train(args: Args, resume: dict | None = None):
                 # the next step starts an episode (state zeroed) after a done, or always
                 # when the recurrence is cut off
                 next_start = ends[step] if args.memory else torch.ones(E, device=device)
-                if "_episode" in infos:
-                    for i in np.flatnonzero(infos["_episode"]):
-                        recent_returns.append(float(infos["episode"]["r"][i]))
-                        writer.add_scalar("charts/episodic_return", infos["episode"]["r"][i], global_step)
-                        writer.add_scalar("charts/episodic_length", infos["episode"]["l"][i], global_step)
+                run.log_episodes(infos, global_step)
 
             # GAE (truncations were already bootstrapped into the reward above)
             with torch.no_grad():
@@ -485,10 +500,13 @@ def train(args: Args, resume: dict | None = None):
 
             # Chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
             L = args.seq_len
+
             def chunk(x):
-                return x.reshape(T // L, L, E, *x.shape[2:]).transpose(0, 1).reshape(L, -1, *x.shape[2:])
+                return x.reshape(T // L, L, E, *x.shape[2:]).transpose(0, 1).reshape(L, -1, *x.shape[2:])  # noqa: B023 (L is fixed)
+
             b_obs, b_starts, b_actions, b_logprobs, b_adv, b_returns, b_values = map(
-                chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values))
+                chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values)
+            )
             b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
 
             # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
@@ -515,17 +533,22 @@ def train(args: Args, resume: dict | None = None):
             pi_optimizer.step()
             reg.after_step(update)
             with torch.no_grad():
-                approx_kl = ((newlogprob - agent.log_prob(agent.dist(agent.features(
-                    agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]), b_actions)).mean())
+                approx_kl = (
+                    newlogprob
+                    - agent.log_prob(
+                        agent.dist(agent.features(agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]),
+                        b_actions,
+                    )
+                ).mean()
 
             # Value baseline: regression on the returns, vf_epochs x num_minibatches steps.
             num_seqs = b_obs.shape[1]
             mb_seqs = num_seqs // args.num_minibatches
             x = x.detach()  # the value loss does not train the (policy's) image encoder
-            for epoch in range(args.vf_epochs):
+            for _epoch in range(args.vf_epochs):
                 perm = torch.randperm(num_seqs, device=device)
                 for begin in range(0, mb_seqs * args.num_minibatches, mb_seqs):
-                    mb = perm[begin:begin + mb_seqs]
+                    mb = perm[begin : begin + mb_seqs]
                     s_c, _ = agent.features(agent.critic_core, x[:, mb], b_hc0[mb], b_starts[:, mb])
                     v_loss = 0.5 * ((agent.value(s_c) - b_returns[:, mb]) ** 2).mean()
                     if not torch.isfinite(v_loss):
@@ -548,43 +571,21 @@ def train(args: Args, resume: dict | None = None):
             if reg.stats is not None:
                 for k, v in crit_core.regularizer_scalars(reg.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
-            sps = int((global_step - session_start_step) / (time.time() - start_time))
-            writer.add_scalar("charts/SPS", sps, global_step)
-            ret = f"{np.mean(recent_returns):8.1f}" if recent_returns else "     n/a"
-            print(f"step {global_step:>9}/{args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
-                  f"p4..p10 {diag['p4']:.3f} {diag['p5']:.3f} {diag['p9']:.3f} {diag['p10']:.3f} | "
-                  f"rho(I+dtW) {diag['rho_I_plus_dtW']:.3f}", flush=True)
-            if stop.requested or update == num_updates or \
-                    (args.checkpoint_every and update % args.checkpoint_every == 0):
-                last_checkpoint = checkpoint(update)
-            if stop.requested and update < num_updates:  # says how to resume; exit 128 + signal
-                stop.exit(sys.argv[0], run_dir, global_step)
+            run.progress(global_step, diag)
+            if (
+                run.stop.requested
+                or update == num_updates
+                or (args.checkpoint_every and update % args.checkpoint_every == 0)
+            ):
+                checkpoint(update)
+            if run.stop.requested and update < num_updates:  # says how to resume; exit 128 + signal
+                run.stop_now(global_step)
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
-        completed = True
-    except FloatingPointError as e:  # nothing non-finite was checkpointed
-        raise FloatingPointError(f"{e}; stopped, {kept(run_dir, last_checkpoint)}") from None
-    except KeyboardInterrupt:  # a second SIGINT/SIGTERM: stop at once
-        stop.interrupted(sys.argv[0], run_dir, global_step, last_checkpoint)
-    finally:  # whatever happened, what was trained so far stays on disk
-        stop.restore()
-        if args.save_model:
-            print(f"saved {save(run_dir, agent, args, envs, global_step)}", flush=True)
-        if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
-            write_done(run_dir, global_step, wall_before + time.time() - start_time, recent_returns)
-        writer.close()
-        envs.close()
-    return run_dir
+    return run.dir
 
 
 def main():
-    try:
-        args, resume = parse_args()
-        validate(args)
-        train(args, resume)
-    except (ValueError, FloatingPointError) as e:
-        sys.exit(f"vpg_crit.py: error: {e}")
-    except KeyboardInterrupt:
-        sys.exit("vpg_crit.py: interrupted before training started")
+    cli.main(parse_args, validate, train)
 
 
 if __name__ == "__main__":

@@ -20,10 +20,14 @@ from cleancrit.plots import plt
 
 END_TAGS = ("crit/p4", "crit/p5", "crit/p9", "crit/p10", "crit/lyapunov_max", "crit/rho_I_plus_dtW")
 VIOLATION_TAG = "crit/mean_violation"
-PANELS = (("final_return", "final return"), ("steps_to_threshold", "steps to threshold"),
-          ("crit/p4", "p4 at the end"), ("violation_end", "mean violation at the end"),
-          ("crit/lyapunov_max", "largest Lyapunov exponent at the end"),
-          ("crit/rho_I_plus_dtW", "rho(I + dt W) at the end"))
+PANELS = (
+    ("final_return", "final return"),
+    ("steps_to_threshold", "steps to threshold"),
+    ("crit/p4", "p4 at the end"),
+    ("violation_end", "mean violation at the end"),
+    ("crit/lyapunov_max", "largest Lyapunov exponent at the end"),
+    ("crit/rho_I_plus_dtW", "rho(I + dt W) at the end"),
+)
 
 
 def dose_of(config: dict) -> tuple[str, float | None]:
@@ -62,14 +66,20 @@ def dose_rows(groups, baseline, threshold: float, final_return, steps_to) -> lis
         config = g.runs[0].config
         reg = config.get("reg") or {}
         series, dose = dose_of(config)
-        row = {"label": g.label, "variant": g.variant, "series": None if g is baseline else series,
-               "dose": 0.0 if g is baseline else dose, "lambda_motif": reg.get("lambda_motif"),
-               "lambda_crit": reg.get("lambda_crit"), "seeds": [r.seed for r in g.runs],
-               "final_return": ci95([final_return(r) for r in g.runs]),
-               "steps_to_threshold": ci95([steps_to(r, threshold) for r in g.runs]),
-               "reached": int(sum(np.isfinite(steps_to(r, threshold)) for r in g.runs)),
-               "violation_start": ci95([end_value(r, VIOLATION_TAG, first=True) for r in g.runs]),
-               "violation_end": ci95([end_value(r, VIOLATION_TAG) for r in g.runs])}
+        row = {
+            "label": g.label,
+            "variant": g.variant,
+            "series": None if g is baseline else series,
+            "dose": 0.0 if g is baseline else dose,
+            "lambda_motif": reg.get("lambda_motif"),
+            "lambda_crit": reg.get("lambda_crit"),
+            "seeds": [r.seed for r in g.runs],
+            "final_return": ci95([final_return(r) for r in g.runs]),
+            "steps_to_threshold": ci95([steps_to(r, threshold) for r in g.runs]),
+            "reached": int(sum(np.isfinite(steps_to(r, threshold)) for r in g.runs)),
+            "violation_start": ci95([end_value(r, VIOLATION_TAG, first=True) for r in g.runs]),
+            "violation_end": ci95([end_value(r, VIOLATION_TAG) for r in g.runs]),
+        }
         row.update({tag: ci95([end_value(r, tag) for r in g.runs]) for tag in END_TAGS})
         rows.append(row)
     return rows
@@ -83,16 +93,28 @@ def fmt_ci(stat, digits: int) -> str:
 
 
 def dose_table(rows: list[dict], threshold: float) -> list[str]:
-    lines = [f"| group | dose | seeds | steps to {threshold:g} (reached) | final return | p4 | p5 | p9 | p10 | "
-             "violation start -> end | Lyapunov | rho(I+dtW) |", "|" + "---|" * 12]
+    lines = [
+        f"| group | dose | seeds | steps to {threshold:g} (reached) | final return | p4 | p5 | p9 | p10 | "
+        "violation start -> end | Lyapunov | rho(I+dtW) |",
+        "|" + "---|" * 12,
+    ]
     for r in rows:
-        dose = "baseline" if r["series"] is None else (f"{r['dose']:g} ({r['series']})" if r["dose"] is not None
-                                                        else f"lambdas {r['lambda_motif']:g}, {r['lambda_crit']:g} ({r['series']})")
-        lines.append(f"| {r['label']} | {dose} | {len(r['seeds'])} | {fmt_ci(r['steps_to_threshold'], 0)} "
-                     f"({r['reached']}/{len(r['seeds'])}) | {fmt_ci(r['final_return'], 1)} | "
-                     + " | ".join(fmt_ci(r[t], 3) for t in ("crit/p4", "crit/p5", "crit/p9", "crit/p10"))
-                     + f" | {fmt_ci(r['violation_start'], 4)} -> {fmt_ci(r['violation_end'], 4)} | "
-                     f"{fmt_ci(r['crit/lyapunov_max'], 3)} | {fmt_ci(r['crit/rho_I_plus_dtW'], 3)} |")
+        dose = (
+            "baseline"
+            if r["series"] is None
+            else (
+                f"{r['dose']:g} ({r['series']})"
+                if r["dose"] is not None
+                else f"lambdas {r['lambda_motif']:g}, {r['lambda_crit']:g} ({r['series']})"
+            )
+        )
+        lines.append(
+            f"| {r['label']} | {dose} | {len(r['seeds'])} | {fmt_ci(r['steps_to_threshold'], 0)} "
+            f"({r['reached']}/{len(r['seeds'])}) | {fmt_ci(r['final_return'], 1)} | "
+            + " | ".join(fmt_ci(r[t], 3) for t in ("crit/p4", "crit/p5", "crit/p9", "crit/p10"))
+            + f" | {fmt_ci(r['violation_start'], 4)} -> {fmt_ci(r['violation_end'], 4)} | "
+            f"{fmt_ci(r['crit/lyapunov_max'], 3)} | {fmt_ci(r['crit/rho_I_plus_dtW'], 3)} |"
+        )
     return lines
 
 
@@ -135,8 +157,7 @@ def dose_section(groups, vanilla_of, threshold_arg, final_return, steps_to, out_
     lines, numbers = [], {}
     for algo, env in sorted({(g.algo, g.env_id) for g in groups}):
         present = [g for g in groups if g.algo == algo and g.env_id == env]
-        regularized = [g for g in present if (g.runs[0].config.get("reg") or {}).get("crit")
-                       and g.variant != "vanilla"]
+        regularized = [g for g in present if (g.runs[0].config.get("reg") or {}).get("crit") and g.variant != "vanilla"]
         baseline = next((b for g in regularized if (b := vanilla_of(groups, g)) is not None), None)
         if baseline is None or len(regularized) < 2:
             continue

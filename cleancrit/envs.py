@@ -30,8 +30,9 @@ class NormalizeObservation(gym.vector.VectorWrapper):
         self.clip, self.epsilon, self.update_stats = clip, epsilon, True
 
     def normalize(self, obs):
-        return np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon),
-                       -self.clip, self.clip).astype(np.float32)
+        return np.clip(
+            (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip, self.clip
+        ).astype(np.float32)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -84,8 +85,14 @@ def check_env_id(env_id: str) -> None:
         raise ValueError(f"unknown env id {env_id!r} ({type(e).__name__}: {e})") from None
 
 
-def make_env(env_id: str, idx: int, run_dir: str | None = None, capture_video: bool = False,
-             max_episode_steps: int | None = None, sensor_noise: dict | None = None):
+def make_env(
+    env_id: str,
+    idx: int,
+    run_dir: str | None = None,
+    capture_video: bool = False,
+    max_episode_steps: int | None = None,
+    sensor_noise: dict | None = None,
+):
     """Thunk building one sub-environment (CleanRL style), by family:
     * Atari (``ALE/...``): standard preprocessing (noop starts, frame skip 4, 84x84 grayscale,
       no life-loss terminals) and no frame stacking: the recurrent core is the memory.
@@ -99,8 +106,9 @@ def make_env(env_id: str, idx: int, run_dir: str | None = None, capture_video: b
         render = {"render_mode": "rgb_array"} if capture_video and idx == 0 and run_dir else {}
         if env_id.startswith("ALE/"):
             env = gym.make(env_id, frameskip=1, **render, **kwargs)
-            env = gym.wrappers.AtariPreprocessing(env, noop_max=30, frame_skip=4, screen_size=84,
-                                                  terminal_on_life_loss=False, grayscale_obs=True)
+            env = gym.wrappers.AtariPreprocessing(
+                env, noop_max=30, frame_skip=4, screen_size=84, terminal_on_life_loss=False, grayscale_obs=True
+            )
         else:
             env = gym.make(env_id, **render, **kwargs)
         if render:
@@ -118,10 +126,18 @@ def make_env(env_id: str, idx: int, run_dir: str | None = None, capture_video: b
     return thunk
 
 
-def make_vector_env(env_id: str, num_envs: int, seed: int, *, gamma: float = 0.99,
-                    normalize: bool = True, run_dir: str | None = None,
-                    capture_video: bool = False, max_episode_steps: int | None = None,
-                    sensor_noise: dict | None = None):
+def make_vector_env(
+    env_id: str,
+    num_envs: int,
+    seed: int,
+    *,
+    gamma: float = 0.99,
+    normalize: bool = True,
+    run_dir: str | None = None,
+    capture_video: bool = False,
+    max_episode_steps: int | None = None,
+    sensor_noise: dict | None = None,
+):
     """SyncVectorEnv (SAME_STEP autoreset) with episode statistics (raw returns), action
     clipping for Box actions, observation normalisation (clipped to +-10) for vector
     observations, and reward scaling (clipped to +-10), as CleanRL's continuous PPO."""
@@ -129,9 +145,9 @@ def make_vector_env(env_id: str, num_envs: int, seed: int, *, gamma: float = 0.9
     if capture_video and not os.environ.get("DISPLAY"):  # headless: MuJoCo renders through EGL
         os.environ.setdefault("MUJOCO_GL", "egl")
     envs = gym.vector.SyncVectorEnv(
-        [make_env(env_id, i, run_dir, capture_video, max_episode_steps, sensor_noise)
-         for i in range(num_envs)],
-        autoreset_mode=AutoresetMode.SAME_STEP)
+        [make_env(env_id, i, run_dir, capture_video, max_episode_steps, sensor_noise) for i in range(num_envs)],
+        autoreset_mode=AutoresetMode.SAME_STEP,
+    )
     envs = gym.wrappers.vector.RecordEpisodeStatistics(envs)
     if not isinstance(envs.single_action_space, (gym.spaces.Box, gym.spaces.Discrete)):
         raise ValueError(f"{env_id}: action space {envs.single_action_space} is not Box or Discrete")

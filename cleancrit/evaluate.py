@@ -85,12 +85,20 @@ def load_agent_state(run_dir: str) -> dict:
 
 def make_eval_env(config: dict, obs_rms: dict | None, seed: int, run_dir: str, capture_video: bool):
     """One env with the run's settings, no reward normalisation, frozen observation statistics."""
-    envs = make_vector_env(config["env_id"], 1, seed, normalize=False, run_dir=f"{run_dir}/eval",
-                           capture_video=capture_video,
-                           max_episode_steps=config.get("max_episode_steps"),
-                           sensor_noise=dict(flicker_p=config.get("flicker_p", 0.0),
-                                             noise_std=config.get("obs_noise_std", 0.0),
-                                             dropout_p=config.get("sensor_dropout_p", 0.0)))
+    envs = make_vector_env(
+        config["env_id"],
+        1,
+        seed,
+        normalize=False,
+        run_dir=f"{run_dir}/eval",
+        capture_video=capture_video,
+        max_episode_steps=config.get("max_episode_steps"),
+        sensor_noise=dict(
+            flicker_p=config.get("flicker_p", 0.0),
+            noise_std=config.get("obs_noise_std", 0.0),
+            dropout_p=config.get("sensor_dropout_p", 0.0),
+        ),
+    )
     if obs_rms is not None:
         envs = NormalizeObservation(envs)
         envs.obs_rms.mean, envs.obs_rms.var, envs.obs_rms.count = obs_rms["mean"], obs_rms["var"], obs_rms["count"]
@@ -139,8 +147,11 @@ class TrainingEvaluator:
         mean = float(np.mean(returns))
         writer.add_scalar("charts/eval_return", mean, step)
         writer.add_scalar("charts/eval_length", float(np.mean(lengths)), step)
-        print(f"eval at step {step}: return {mean:.1f} +- {np.std(returns):.1f} over {self.episodes} "
-              f"deterministic episodes", flush=True)
+        print(
+            f"eval at step {step}: return {mean:.1f} +- {np.std(returns):.1f} over {self.episodes} "
+            f"deterministic episodes",
+            flush=True,
+        )
         return mean
 
     def close(self):
@@ -171,11 +182,19 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
         returns, lengths = play(policy, envs, episodes, seed)
     finally:
         envs.close()
-    record = {"algo": config["algo"], "checkpoint": os.path.basename(ckpt["path"]),
-              "global_step": ckpt.get("global_step"), "episodes": episodes, "seed": seed,
-              "deterministic": True, "mean_return": float(np.mean(returns)),
-              "std_return": float(np.std(returns)), "returns": returns, "lengths": lengths,
-              "wall_time_s": time.time() - start}
+    record = {
+        "algo": config["algo"],
+        "checkpoint": os.path.basename(ckpt["path"]),
+        "global_step": ckpt.get("global_step"),
+        "episodes": episodes,
+        "seed": seed,
+        "deterministic": True,
+        "mean_return": float(np.mean(returns)),
+        "std_return": float(np.std(returns)),
+        "returns": returns,
+        "lengths": lengths,
+        "wall_time_s": time.time() - start,
+    }
     tmp = os.path.join(run_dir, "eval.json.tmp")
     with open(tmp, "w") as f:
         json.dump(record, f, indent=2)
@@ -196,9 +215,11 @@ def main(argv=None):
         r = evaluate(a.run_dir, a.episodes, a.seed, a.capture_video)
     except (ValueError, FloatingPointError, gym.error.DependencyNotInstalled) as e:
         sys.exit(f"evaluate: error: {e}")
-    print(f"{a.run_dir} ({r['algo']}, {r['checkpoint']}, step {r['global_step']}): return "
-          f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} deterministic episodes "
-          f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}")
+    print(
+        f"{a.run_dir} ({r['algo']}, {r['checkpoint']}, step {r['global_step']}): return "
+        f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} deterministic episodes "
+        f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}"
+    )
 
 
 if __name__ == "__main__":

@@ -19,8 +19,13 @@ def motif_scatter_figure(wij_wji, wii_wjj, title: str = ""):
     ax.scatter(x, y, s=4, alpha=0.5)
     lim = max(1e-4, float(np.abs(np.concatenate([x, y, [0.0]])).max()) * 1.05)
     ax.plot([-lim, lim], [-lim, lim], "r-", lw=1, label="w_ij w_ji = w_ii w_jj")
-    ax.set(xlim=(-lim, lim), ylim=(-lim, lim), xlabel="w_ii w_jj", ylabel="w_ij w_ji",
-           title=f"{title} ({len(x)} motif pairs)")
+    ax.set(
+        xlim=(-lim, lim),
+        ylim=(-lim, lim),
+        xlabel="w_ii w_jj",
+        ylabel="w_ij w_ji",
+        title=f"{title} ({len(x)} motif pairs)",
+    )
     ax.legend(loc="upper left", fontsize=7)
     fig.tight_layout()
     return fig

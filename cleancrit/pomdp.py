@@ -22,20 +22,38 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-MUJOCO_TASKS = ("HalfCheetah", "Hopper", "Walker2d", "Swimmer", "Ant", "Humanoid",
-                "InvertedPendulum", "InvertedDoublePendulum", "Reacher", "Pusher")
+MUJOCO_TASKS = (
+    "HalfCheetah",
+    "Hopper",
+    "Walker2d",
+    "Swimmer",
+    "Ant",
+    "Humanoid",
+    "InvertedPendulum",
+    "InvertedDoublePendulum",
+    "Reacher",
+    "Pusher",
+)
 # classic control: env id -> (position indices, velocity indices) of the observation
-CLASSIC_LAYOUTS = {"CartPole-v1": ([0, 2], [1, 3]), "Pendulum-v1": ([0, 1], [2]),
-                   "MountainCarContinuous-v0": ([0], [1]), "MountainCar-v0": ([0], [1])}
-NOVEL_IDS = {"CartPoleNoVel-v1": "CartPole-v1", "PendulumNoVel-v1": "Pendulum-v1",
-             "MountainCarContinuousNoVel-v0": "MountainCarContinuous-v0"}
+CLASSIC_LAYOUTS = {
+    "CartPole-v1": ([0, 2], [1, 3]),
+    "Pendulum-v1": ([0, 1], [2]),
+    "MountainCarContinuous-v0": ([0], [1]),
+    "MountainCar-v0": ([0], [1]),
+}
+NOVEL_IDS = {
+    "CartPoleNoVel-v1": "CartPole-v1",
+    "PendulumNoVel-v1": "Pendulum-v1",
+    "MountainCarContinuousNoVel-v0": "MountainCarContinuous-v0",
+}
 
 
 def _blocks_from_structure(structure: dict) -> list[tuple[str, int]]:
     """(kind, size) blocks in observation order from a v5 env's observation_structure."""
     kinds = {"qpos": "pos", "qvel": "vel"}
-    return [(kinds.get(name, "other"), int(size)) for name, size in structure.items()
-            if name != "skipped_qpos" and size]
+    return [
+        (kinds.get(name, "other"), int(size)) for name, size in structure.items() if name != "skipped_qpos" and size
+    ]
 
 
 def observation_layout(env: gym.Env) -> dict[str, np.ndarray]:
@@ -60,11 +78,15 @@ def observation_layout(env: gym.Env) -> dict[str, np.ndarray]:
         n_arm = u.data.qpos.size - 4  # qpos = 7 arm joints + object (2) + goal (2)
         blocks = [("pos", n_arm), ("vel", n_arm), ("pos", 9)]
     else:
-        raise ValueError(f"cannot derive the observation layout of {spec_id or name}; supported: "
-                         f"{', '.join(t + '-v5' for t in MUJOCO_TASKS)}, {', '.join(CLASSIC_LAYOUTS)}")
+        raise ValueError(
+            f"cannot derive the observation layout of {spec_id or name}; supported: "
+            f"{', '.join(t + '-v5' for t in MUJOCO_TASKS)}, {', '.join(CLASSIC_LAYOUTS)}"
+        )
     if sum(size for _, size in blocks) != dim:
-        raise ValueError(f"{spec_id or name}: derived layout {blocks} does not match the observation "
-                         f"size {dim} (an option or model this wrapper does not know)")
+        raise ValueError(
+            f"{spec_id or name}: derived layout {blocks} does not match the observation "
+            f"size {dim} (an option or model this wrapper does not know)"
+        )
     idx, start = {"pos": [], "vel": [], "other": []}, 0
     for kind, size in blocks:
         idx[kind].extend(range(start, start + size))
@@ -132,10 +154,8 @@ def register_envs() -> None:
         for keep in ("P", "V"):
             env_id = f"cleancrit/{task}-{keep}-v5"
             if env_id not in gym.registry:
-                gym.register(env_id, entry_point=make_masked,
-                             kwargs={"env_id": f"{task}-v5", "keep": keep})
+                gym.register(env_id, entry_point=make_masked, kwargs={"env_id": f"{task}-v5", "keep": keep})
     for novel, base in NOVEL_IDS.items():
         env_id = f"cleancrit/{novel}"
         if env_id not in gym.registry:  # RL Zoo's NoVel zeroes the velocities (shape kept)
-            gym.register(env_id, entry_point=make_masked,
-                         kwargs={"env_id": base, "keep": "P", "mode": "zero"})
+            gym.register(env_id, entry_point=make_masked, kwargs={"env_id": base, "keep": "P", "mode": "zero"})

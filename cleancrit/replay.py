@@ -1,4 +1,5 @@
-"""Sequence replay for recurrent off-policy learning (DDPG, TD3, SAC).
+"""Sequence replay for recurrent off-policy learning (DDPG, TD3, SAC): storage and sampling.
+The unrolls over a sampled window live in cleancrit/recurrent.py.
 
 Each vector env writes its own stream of steps into a ring of ``capacity // num_envs`` slots,
 so a stream holds whole episodes back to back, in time order. A training sample is a window of
@@ -33,8 +34,9 @@ import torch
 
 
 class SequenceReplayBuffer:
-    def __init__(self, capacity: int, num_envs: int, obs_shape: tuple, action_dim: int, seed: int = 0,
-                 state_size: int = 0):
+    def __init__(
+        self, capacity: int, num_envs: int, obs_shape: tuple, action_dim: int, seed: int = 0, state_size: int = 0
+    ):
         if capacity < num_envs:
             raise ValueError(f"replay capacity {capacity} is smaller than the {num_envs} envs")
         self.slots, self.num_envs = capacity // num_envs, num_envs
@@ -50,8 +52,8 @@ class SequenceReplayBuffer:
         if state_size:  # the actor core's state entering each step (4 * state_size bytes a step)
             self.actor_state = np.zeros((S, E, state_size), dtype=np.float32)
             self.fields = self.FIELDS + ("actor_state",)
-        self.pos = 0          # next slot to write (same for every stream)
-        self.size = 0         # filled slots per stream
+        self.pos = 0  # next slot to write (same for every stream)
+        self.size = 0  # filled slots per stream
         self.skip = np.zeros(E, dtype=np.int64)  # oldest slots dropped: rest of an evicted episode
         self.rng = np.random.default_rng(seed)
 
@@ -90,18 +92,24 @@ class SequenceReplayBuffer:
 
     def state_dict(self) -> dict:
         """The filled slots, the pointers and the sampling generator (for checkpoints)."""
-        return {k: getattr(self, k)[:self.size].copy() for k in self.fields} | {
-            "pos": self.pos, "size": self.size, "skip": self.skip.copy(), "slots": self.slots,
-            "rng": self.rng.bit_generator.state}
+        return {k: getattr(self, k)[: self.size].copy() for k in self.fields} | {
+            "pos": self.pos,
+            "size": self.size,
+            "skip": self.skip.copy(),
+            "slots": self.slots,
+            "rng": self.rng.bit_generator.state,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         if state["slots"] != self.slots or state["obs"].shape[1:] != self.obs.shape[1:]:
-            raise ValueError(f"replay checkpoint holds {state['slots']} slots of {state['obs'].shape[1:]}, "
-                             f"this run has {self.slots} of {self.obs.shape[1:]}")
+            raise ValueError(
+                f"replay checkpoint holds {state['slots']} slots of {state['obs'].shape[1:]}, "
+                f"this run has {self.slots} of {self.obs.shape[1:]}"
+            )
         if ("actor_state" in state) != ("actor_state" in self.fields):
             raise ValueError("replay checkpoint and this run differ in keeping the actor's states")
         for k in self.fields:
-            getattr(self, k)[:state["size"]] = state[k]
+            getattr(self, k)[: state["size"]] = state[k]
         self.pos, self.size, self.skip = state["pos"], state["size"], state["skip"].copy()
         self.rng.bit_generator.state = state["rng"]
 
@@ -112,7 +120,7 @@ class SequenceReplayBuffer:
         """``batch_size`` windows of ``length`` steps as tensors [length, batch, ...]."""
         env = self.rng.integers(self.num_envs, size=batch_size)
         oldest = (self.pos - self.size) % self.slots  # slot of each stream's oldest step
-        first = self.skip[env]                          # window starts, in steps after the oldest
+        first = self.skip[env]  # window starts, in steps after the oldest
         span = self.size - first - length + 1
         if (span <= 0).any():
             raise ValueError(f"replay holds fewer than {length} sampleable steps")
@@ -121,49 +129,3 @@ class SequenceReplayBuffer:
         e = env[None, :]
         out = {k: getattr(self, k)[t, e] for k in self.fields}
         return {k: torch.as_tensor(v, dtype=torch.float32, device=device) for k, v in out.items()}
-
-
-def core_starts(start: torch.Tensor) -> torch.Tensor:
-    """Where the cores zero their state in a window [T, B]: at episode starts, and at the
-    window's first step (states are recomputed from zero there)."""
-    starts = start.clone()
-    starts[0] = 1.0
-    return starts
-
-
-def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
-    """1 where a step's recomputed state is trustworthy: after the burn-in, or built from an
-    episode's true start inside the window. ``start``: the window's true episode starts [T, B]."""
-    T = start.shape[0]
-    after_burn_in = (torch.arange(T, device=start.device) >= burn_in).float()[:, None]
-    return torch.maximum(after_burn_in, (start.cumsum(0) > 0).float())
-
-
-def unroll(core, x: torch.Tensor, starts: torch.Tensor, memory: bool = True, return_preact: bool = False,
-           h0: torch.Tensor | None = None, return_trace: bool = False):
-    """States [T, B, N] of a recurrent core over a window, from ``h0`` (default zero), zeroed at
-    ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence).
-    With ``return_preact`` or ``return_trace`` also the core's third output (ResidualRNN)."""
-    h0 = x.new_zeros(x.shape[1], core.hidden_size) if h0 is None else h0
-    out = core(x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact,
-               return_trace=return_trace)
-    return (out[0], out[2]) if return_preact or return_trace else out[0]
-
-
-def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:
-    """The state after one more step from *every* state of a window at once: position t reads
-    ``x_next[t]`` (the step's next observation, the final one on a done) from ``states[t]``.
-    This gives every TD target's next state in one batched step."""
-    T, B, N = states.shape
-    h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
-    s, _ = core(x_next.reshape(1, T * B, -1), h)
-    return s.reshape(T, B, N)
-
-
-def actor_window(batch: dict, starts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """(starts, h0) for the actor cores' unrolls over a sampled window: from the actor's stored
-    state at the window's first step (zero there when it is an episode's first step) when the
-    batch carries states, else from zero with ``starts`` (core_starts) as every other core."""
-    if "actor_state" in batch:
-        return batch["start"], batch["actor_state"][0]
-    return starts, None

@@ -58,6 +58,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from cleancrit.dose import dose_section
 from cleancrit.plots import plt
+from cleancrit.sweep import VARIANT_FLAGS
 
 RETURN_TAG = "charts/episodic_return"
 EVAL_RETURN_TAG = "charts/eval_return"
@@ -71,12 +72,21 @@ CRITICALITY_TAGS = {
 }
 SCATTER_TAGS = ("crit/motif_scatter_before", "crit/motif_scatter_after")
 ABLATION_VARIANTS = ("vanilla", "motif", "criticality", "motif+criticality")
-VARIANT_ORDER = ABLATION_VARIANTS + ("esn", "meanfield", "lyapunov")
+VARIANT_ORDER = tuple(VARIANT_FLAGS)  # the sweep's named variants, in its order
 KNOWN_ALGOS = ("ppo", "vpg", "ddpg", "td3", "sac")
 # config entries that may differ between the seeds of one group without making them different
 # experiments
-PER_RUN_KEYS = {"seed", "run_name", "threads", "cuda", "capture_video", "save_model", "resume",
-                "checkpoint_every", "exp_name"}
+PER_RUN_KEYS = {
+    "seed",
+    "run_name",
+    "threads",
+    "cuda",
+    "capture_video",
+    "save_model",
+    "resume",
+    "checkpoint_every",
+    "exp_name",
+}
 
 
 @dataclass
@@ -165,21 +175,14 @@ class ReportError(Exception):
 
 # ----------------------------------------------------------------------------- reading runs
 
+
 def variant_of(config: dict, exp_name: str, algo: str) -> str:
-    """The sweep's variant name: config's variant, with a non-default init named as in the
-    sweep (esn, meanfield); else from the exp name or the regularizer settings."""
-    variant = config.get("variant")
-    if variant is None and isinstance(config.get("reg"), dict):
-        reg = config["reg"]
-        parts = [n for n, lam in (("motif", reg.get("lambda_motif", 0)), ("criticality", reg.get("lambda_crit", 0))) if lam]
-        variant = "+".join(parts) if reg.get("crit") and parts else "vanilla"
-    if variant is None:
-        suffix = exp_name[len(algo) + 1:] if exp_name.startswith(algo + "_") else exp_name
-        return suffix if suffix in VARIANT_ORDER else "unknown"
-    init = config.get("init", "default")
-    if init not in (None, "default"):
-        return init if variant == "vanilla" else f"{variant}+{init}"
-    return variant
+    """The run's variant (crit_core.variant_name, written to config.json by cleancrit.run);
+    for a run directory without one, the exp name's suffix if it names a sweep variant."""
+    if config.get("variant"):
+        return config["variant"]
+    suffix = exp_name[len(algo) + 1 :] if exp_name.startswith(algo + "_") else exp_name
+    return suffix if suffix in VARIANT_ORDER else "unknown"
 
 
 def load_run(path: str) -> Run | None:
@@ -211,9 +214,11 @@ def load_run(path: str) -> Run | None:
     for tag in tags["scalars"]:
         events = accumulator.Scalars(tag)
         order = np.argsort([e.step for e in events], kind="stable")  # steps in order, ties kept
-        scalars[tag] = Series(np.array([events[i].step for i in order], dtype=np.int64),
-                              np.array([events[i].value for i in order], dtype=float),
-                              np.array([events[i].wall_time for i in order], dtype=float))
+        scalars[tag] = Series(
+            np.array([events[i].step for i in order], dtype=np.int64),
+            np.array([events[i].value for i in order], dtype=float),
+            np.array([events[i].wall_time for i in order], dtype=float),
+        )
     images = {tag: accumulator.Images(tag)[-1].encoded_image_string for tag in tags["images"] if tag in SCATTER_TAGS}
     first_times = [s.wall_times.min() for s in scalars.values() if len(s.wall_times)]
     try:
@@ -222,11 +227,21 @@ def load_run(path: str) -> Run | None:
         pass
     last_steps = [int(s.steps.max()) for s in scalars.values() if len(s.steps)]
     last_step = int(done["global_step"]) if done and "global_step" in done else max(last_steps, default=0)
-    return Run(path=path, algo=algo, env_id=env_id, variant=variant_of(config, exp_name, algo),
-               exp_name=exp_name, seed=int(seed), total_timesteps=config.get("total_timesteps"),
-               finished=done is not None, last_step=last_step,
-               start_time=min(first_times) if first_times else math.nan, scalars=scalars, images=images,
-               config=config)
+    return Run(
+        path=path,
+        algo=algo,
+        env_id=env_id,
+        variant=variant_of(config, exp_name, algo),
+        exp_name=exp_name,
+        seed=int(seed),
+        total_timesteps=config.get("total_timesteps"),
+        finished=done is not None,
+        last_step=last_step,
+        start_time=min(first_times) if first_times else math.nan,
+        scalars=scalars,
+        images=images,
+        config=config,
+    )
 
 
 def find_runs(runs_dir: str, include: str = "*") -> list[str]:
@@ -237,8 +252,10 @@ def find_runs(runs_dir: str, include: str = "*") -> list[str]:
         if any("tfevents" in f for f in files) and fnmatch.fnmatch(os.path.basename(root), include):
             paths.append(root)
     if not paths:
-        raise ReportError(f"no run directories with TensorBoard event files under {runs_dir!r}"
-                          + ("" if include == "*" else f" matching {include!r}"))
+        raise ReportError(
+            f"no run directories with TensorBoard event files under {runs_dir!r}"
+            + ("" if include == "*" else f" matching {include!r}")
+        )
     return sorted(paths)
 
 
@@ -254,14 +271,26 @@ def group_runs(runs: list[Run], notes: list[str]) -> list[Group]:
         chosen = candidates[-1]
         if len(candidates) > 1:
             why = "finished" if chosen.finished else "complete" if chosen.complete else "latest"
-            notes.append(f"{chosen.env_id} {chosen.exp_name} seed {chosen.seed}: {len(candidates)} run directories; "
-                         f"used {chosen.name} ({why}), ignored " + ", ".join(r.name for r in candidates[:-1]))
+            notes.append(
+                f"{chosen.env_id} {chosen.exp_name} seed {chosen.seed}: {len(candidates)} run directories; "
+                f"used {chosen.name} ({why}), ignored " + ", ".join(r.name for r in candidates[:-1])
+            )
         groups[key[:5]].append(chosen)
     order = {v: i for i, v in enumerate(VARIANT_ORDER)}
-    out = sorted((Group(*key[:4], total_timesteps=key[4] or None, runs=sorted(rs, key=lambda r: r.seed))
-                  for key, rs in groups.items()),
-                 key=lambda g: (g.algo, g.env_id, order.get(g.variant, len(order)), g.variant, g.exp_name,
-                                g.total_timesteps or 0))
+    out = sorted(
+        (
+            Group(*key[:4], total_timesteps=key[4] or None, runs=sorted(rs, key=lambda r: r.seed))
+            for key, rs in groups.items()
+        ),
+        key=lambda g: (
+            g.algo,
+            g.env_id,
+            order.get(g.variant, len(order)),
+            g.variant,
+            g.exp_name,
+            g.total_timesteps or 0,
+        ),
+    )
     names = [(g.algo, g.env_id, g.variant, g.exp_name) for g in out]
     for g, name in zip(out, names):
         g.length_in_label = names.count(name) > 1
@@ -269,6 +298,7 @@ def group_runs(runs: list[Run], notes: list[str]) -> list[Group]:
 
 
 # ----------------------------------------------------------------------------- metrics
+
 
 def return_at(series: Series, steps, window: int) -> np.ndarray:
     """Mean of the last `window` episodic returns logged at steps <= each of `steps`
@@ -311,8 +341,11 @@ def summary(values) -> dict:
     values = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
     if not len(values):
         return {"mean": None, "std": None, "n": 0}
-    return {"mean": float(values.mean()), "std": float(values.std(ddof=1)) if len(values) > 1 else None,
-            "n": int(len(values))}
+    return {
+        "mean": float(values.mean()),
+        "std": float(values.std(ddof=1)) if len(values) > 1 else None,
+        "n": int(len(values)),
+    }
 
 
 def fmt(stat: dict, digits: int = 1, of: int | None = None) -> str:
@@ -347,8 +380,11 @@ def aggregate_scores(tasks: list[np.ndarray]) -> dict[str, np.ndarray]:
     """rliable's aggregates over tasks' runs, each task [..., runs]: IQM over all runs pooled,
     median and mean over the tasks' mean scores (aggregate_median, aggregate_mean)."""
     task_means = np.stack([t.mean(-1) for t in tasks], axis=-1)
-    return {"IQM": iqm(np.concatenate(tasks, axis=-1), axis=-1), "median": np.median(task_means, axis=-1),
-            "mean": task_means.mean(-1)}
+    return {
+        "IQM": iqm(np.concatenate(tasks, axis=-1), axis=-1),
+        "median": np.median(task_means, axis=-1),
+        "mean": task_means.mean(-1),
+    }
 
 
 def stratified_bootstrap(scores_per_task: list[np.ndarray], reps: int, seed: int) -> dict:
@@ -358,8 +394,14 @@ def stratified_bootstrap(scores_per_task: list[np.ndarray], reps: int, seed: int
     rng = np.random.default_rng(seed)
     points = aggregate_scores(scores_per_task)
     resampled = aggregate_scores([s[rng.integers(0, len(s), size=(reps, len(s)))] for s in scores_per_task])
-    return {name: {"estimate": float(points[name]), "low": float(np.percentile(resampled[name], 2.5)),
-                   "high": float(np.percentile(resampled[name], 97.5))} for name in AGGREGATES}
+    return {
+        name: {
+            "estimate": float(points[name]),
+            "low": float(np.percentile(resampled[name], 2.5)),
+            "high": float(np.percentile(resampled[name], 97.5)),
+        }
+        for name in AGGREGATES
+    }
 
 
 def mean_and_band(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -377,6 +419,7 @@ def mean_and_band(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 # ----------------------------------------------------------------------------- the tables
 
+
 def vanilla_of(groups: list[Group], group: Group, baseline: str | None = None) -> Group | None:
     """The vanilla group for `group`'s algorithm and env: the one named `baseline` when given.
     Else, for the sweep's exp names (<algo>_<variant><suffix>): <algo>_vanilla<suffix>, the one
@@ -387,7 +430,7 @@ def vanilla_of(groups: list[Group], group: Group, baseline: str | None = None) -
         return next((g for g in candidates if g.exp_name == baseline), None)
     prefix = f"{group.algo}_{group.variant}"
     if group.exp_name.startswith(prefix):
-        wanted = f"{group.algo}_vanilla{group.exp_name[len(prefix):]}"
+        wanted = f"{group.algo}_vanilla{group.exp_name[len(prefix) :]}"
         candidates = [g for g in candidates if g.exp_name == wanted]
         same_length = [g for g in candidates if g.total_timesteps == group.total_timesteps]
         if len(same_length) == 1:
@@ -406,43 +449,74 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
         motifs = {}
         for tag in MOTIF_TAGS:
             series = [r.scalars[tag] for r in g.runs if tag in r.scalars and len(r.scalars[tag].values)]
-            motifs[tag] = {"first": summary([s.values[0] for s in series]),
-                           "last": summary([s.values[-1] for s in series])}
-        wall = [max(float(s.wall_times.max()) for s in r.scalars.values() if len(s.wall_times)) - r.start_time
-                for r in g.runs]  # first to last event
-        rows.append({"algo": g.algo, "env_id": g.env_id, "variant": g.variant, "exp_name": g.exp_name,
-                     "label": g.label, "seeds": [r.seed for r in g.runs],
-                     "finished": sum(r.complete for r in g.runs),
-                     "steps": summary([r.last_step for r in g.runs]),
-                     "final_return": finals[id(g)], "return_at_halfway": summary(half),
-                     "wall_time_s": summary(wall), "motifs": motifs, "_group": g})
+            motifs[tag] = {
+                "first": summary([s.values[0] for s in series]),
+                "last": summary([s.values[-1] for s in series]),
+            }
+        wall = [
+            max(float(s.wall_times.max()) for s in r.scalars.values() if len(s.wall_times)) - r.start_time
+            for r in g.runs
+        ]  # first to last event
+        rows.append(
+            {
+                "algo": g.algo,
+                "env_id": g.env_id,
+                "variant": g.variant,
+                "exp_name": g.exp_name,
+                "label": g.label,
+                "seeds": [r.seed for r in g.runs],
+                "finished": sum(r.complete for r in g.runs),
+                "steps": summary([r.last_step for r in g.runs]),
+                "final_return": finals[id(g)],
+                "return_at_halfway": summary(half),
+                "wall_time_s": summary(wall),
+                "motifs": motifs,
+                "_group": g,
+            }
+        )
     for row in rows:
         g = row["_group"]
         reference = vanilla_of(groups, g, args.baseline) if g.variant != "vanilla" else None
         row["vanilla"] = reference.exp_name if reference else None
         ref_row = next((r for r in rows if r["_group"] is reference), None)
-        row["final_change_pct"] = percent_change(row["final_return"]["mean"], ref_row["final_return"]["mean"]) \
-            if ref_row else None
-        row["halfway_change_pct"] = percent_change(row["return_at_halfway"]["mean"],
-                                                   ref_row["return_at_halfway"]["mean"]) if ref_row else None
+        row["final_change_pct"] = (
+            percent_change(row["final_return"]["mean"], ref_row["final_return"]["mean"]) if ref_row else None
+        )
+        row["halfway_change_pct"] = (
+            percent_change(row["return_at_halfway"]["mean"], ref_row["return_at_halfway"]["mean"]) if ref_row else None
+        )
         if g.variant != "vanilla" and reference is None:
-            notes.append(f"{g.algo} {g.env_id} {g.label}: no (unique) vanilla group to compare with; "
-                         "percent changes and Table 1 left out")
+            notes.append(
+                f"{g.algo} {g.env_id} {g.label}: no (unique) vanilla group to compare with; "
+                "percent changes and Table 1 left out"
+            )
         if ref_row is None:
             continue
         if reference.total_timesteps != g.total_timesteps:
-            notes.append(f"{g.algo} {g.env_id} {g.label}: compared with vanilla runs of another configured length "
-                         f"({reference.total_timesteps} against {g.total_timesteps} steps)")
+            notes.append(
+                f"{g.algo} {g.env_id} {g.label}: compared with vanilla runs of another configured length "
+                f"({reference.total_timesteps} against {g.total_timesteps} steps)"
+            )
         means = [row["final_return"]["mean"], ref_row["final_return"]["mean"]]
         threshold = min(means) if None not in means else math.nan
         hits = [time_to_threshold(r, threshold, args.window, args.return_tag) for r in g.runs]
         ref_hits = [time_to_threshold(r, threshold, args.window, args.return_tag) for r in reference.runs]
-        comparisons.append({"algo": g.algo, "env_id": g.env_id, "variant": g.variant, "label": g.label,
-                            "vanilla": reference.exp_name, "threshold": None if math.isnan(threshold) else threshold,
-                            "steps": summary([h[0] for h in hits]), "seconds": summary([h[1] for h in hits]),
-                            "vanilla_steps": summary([h[0] for h in ref_hits]),
-                            "vanilla_seconds": summary([h[1] for h in ref_hits]),
-                            "seeds": len(g.runs), "vanilla_seeds": len(reference.runs)})
+        comparisons.append(
+            {
+                "algo": g.algo,
+                "env_id": g.env_id,
+                "variant": g.variant,
+                "label": g.label,
+                "vanilla": reference.exp_name,
+                "threshold": None if math.isnan(threshold) else threshold,
+                "steps": summary([h[0] for h in hits]),
+                "seconds": summary([h[1] for h in hits]),
+                "vanilla_steps": summary([h[0] for h in ref_hits]),
+                "vanilla_seconds": summary([h[1] for h in ref_hits]),
+                "seeds": len(g.runs),
+                "vanilla_seeds": len(reference.runs),
+            }
+        )
     return {"groups": rows, "comparisons": comparisons}
 
 
@@ -456,9 +530,14 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
         algo_groups = [g for g in groups if g.algo == algo]
         envs = sorted({g.env_id for g in algo_groups})
         out[algo] = {"envs": envs, "metrics": {}}
-        for metric, step_of in (("final_return", lambda r: r.last_step if r.complete else math.inf),
-                                ("return_at_halfway", lambda r: args.halfway * nominal_length(r))):
-            scores = {id(g): np.array([run_return(r, step_of(r), args.window, args.return_tag) for r in g.runs]) for g in algo_groups}
+        for metric, step_of in (
+            ("final_return", lambda r: r.last_step if r.complete else math.inf),
+            ("return_at_halfway", lambda r: args.halfway * nominal_length(r)),
+        ):
+            scores = {
+                id(g): np.array([run_return(r, step_of(r), args.window, args.return_tag) for r in g.runs])
+                for g in algo_groups
+            }
             bounds = {}
             for env in envs:
                 pooled = np.concatenate([scores[id(g)] for g in algo_groups if g.env_id == env])
@@ -481,9 +560,13 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
             if metric == "final_return":
                 scored_envs = len(bounds)
             out[algo]["metrics"][metric] = {
-                label: {"envs": env_count[label], "runs": int(sum(len(s) for s in tasks)),
-                        **stratified_bootstrap(tasks, args.bootstrap_reps, args.seed)}
-                for label, tasks in per_label.items()}
+                label: {
+                    "envs": env_count[label],
+                    "runs": int(sum(len(s) for s in tasks)),
+                    **stratified_bootstrap(tasks, args.bootstrap_reps, args.seed),
+                }
+                for label, tasks in per_label.items()
+            }
         for label, entry in out[algo]["metrics"]["final_return"].items():
             if entry["envs"] < scored_envs:
                 notes.append(f"aggregate, {algo} {label}: scores from {entry['envs']} of {scored_envs} envs only")
@@ -491,6 +574,7 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
 
 
 # ----------------------------------------------------------------------------- figures
+
 
 def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.+-]+", "-", text).strip("-")
@@ -532,7 +616,7 @@ def plot_curves(ax, groups: list[Group], tag: str, args: Args, band: bool = True
         if not np.isfinite(ys).any():
             continue
         mean, low, high, n = mean_and_band(ys)
-        line, = ax.plot(grid, mean, label=f"{g.label} (n={int(n.max())})")
+        (line,) = ax.plot(grid, mean, label=f"{g.label} (n={int(n.max())})")
         if band and (n > 1).any():
             ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
         drawn = True
@@ -552,7 +636,9 @@ def learning_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
         fig, axes = panel_grid(len(envs))
         for ax, env in zip(axes, envs):
             plot_curves(ax, [g for g in groups if g.algo == algo and g.env_id == env], args.return_tag, args)
-            ax.set(title=f"{algo.upper()} {env}", ylabel=f"{args.return_tag.split('/')[-1]} (mean of last {args.window})")
+            ax.set(
+                title=f"{algo.upper()} {env}", ylabel=f"{args.return_tag.split('/')[-1]} (mean of last {args.window})"
+            )
         fig.tight_layout()
         fig.savefig(os.path.join(args.out, f"learning_curves_{algo}.png"))
         plt.close(fig)
@@ -563,9 +649,12 @@ def ablation_figures(groups: list[Group], args: Args, lines: list[str]) -> None:
     wrote = False
     for algo in sorted({g.algo for g in groups}):
         panels = []  # one per env and sweep (exp names <algo>_<variant><suffix>)
-        ablation = [g for g in groups if g.algo == algo and g.variant in ABLATION_VARIANTS
-                    and g.exp_name.startswith(f"{algo}_{g.variant}")]
-        for env, suffix in sorted({(g.env_id, g.exp_name[len(f"{algo}_{g.variant}"):]) for g in ablation}):
+        ablation = [
+            g
+            for g in groups
+            if g.algo == algo and g.variant in ABLATION_VARIANTS and g.exp_name.startswith(f"{algo}_{g.variant}")
+        ]
+        for env, suffix in sorted({(g.env_id, g.exp_name[len(f"{algo}_{g.variant}") :]) for g in ablation}):
             present = [g for g in ablation if g.env_id == env and g.exp_name == f"{algo}_{g.variant}{suffix}"]
             if {g.variant for g in present} & {"motif", "criticality"}:
                 panels.append((env + (f" [{suffix}]" if suffix else ""), present))
@@ -608,15 +697,20 @@ def aggregate_figure(algo: str, metrics: dict, args: Args) -> str | None:
     if not entries:
         return None
     labels = list(entries)
-    fig, axes = plt.subplots(1, len(AGGREGATES), figsize=(3.6 * len(AGGREGATES), 0.6 * len(labels) + 1.4),
-                             dpi=100, squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(AGGREGATES), figsize=(3.6 * len(AGGREGATES), 0.6 * len(labels) + 1.4), dpi=100, squeeze=False
+    )
     for ax, name in zip(axes[0], AGGREGATES):
         for i, label in enumerate(labels):
             e = entries[label][name]
             ax.barh(i, e["high"] - e["low"], left=e["low"], height=0.6, alpha=0.6)
             ax.plot([e["estimate"]] * 2, [i - 0.3, i + 0.3], "k-", lw=2)
-        ax.set(yticks=range(len(labels)), yticklabels=labels if name == "IQM" else [""] * len(labels),
-               xlabel="normalized final return", title=name)
+        ax.set(
+            yticks=range(len(labels)),
+            yticklabels=labels if name == "IQM" else [""] * len(labels),
+            xlabel="normalized final return",
+            title=name,
+        )
         ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     path = f"aggregate_{algo}.png"
@@ -666,79 +760,133 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
             notes.append(f"{who}: a single seed ({g.runs[0].seed}); no std or band")
         stopped = [r.name for r in g.runs if not r.complete]
         if stopped:
-            notes.append(f"{who}: {len(stopped)} run(s) stopped before their configured length (no done.json): "
-                         f"in the curves as far as they got, no final return: {', '.join(stopped)}")
+            notes.append(
+                f"{who}: {len(stopped)} run(s) stopped before their configured length (no done.json): "
+                f"in the curves as far as they got, no final return: {', '.join(stopped)}"
+            )
         older = [r.name for r in g.runs if r.complete and not r.finished]
         if older:
-            notes.append(f"{who}: {len(older)} run(s) without done.json but logged to their configured length, "
-                         f"counted as finished: {', '.join(older)}")
+            notes.append(
+                f"{who}: {len(older)} run(s) without done.json but logged to their configured length, "
+                f"counted as finished: {', '.join(older)}"
+            )
         lengths = sorted({r.last_step for r in g.runs})
         if len(lengths) > 1:
-            notes.append(f"{who}: runs of different lengths ({lengths[0]:,} to {lengths[-1]:,} steps); final "
-                         "returns are each run's own last step, curves past the shortest use fewer seeds")
+            notes.append(
+                f"{who}: runs of different lengths ({lengths[0]:,} to {lengths[-1]:,} steps); final "
+                "returns are each run's own last step, curves past the shortest use fewer seeds"
+            )
         configs = [r.config for r in g.runs if r.config]
-        differing = sorted(k for k in set().union(*configs) - PER_RUN_KEYS
-                           if len({json.dumps(c.get(k), sort_keys=True) for c in configs}) > 1) if configs else []
+        differing = (
+            sorted(
+                k
+                for k in set().union(*configs) - PER_RUN_KEYS
+                if len({json.dumps(c.get(k), sort_keys=True) for c in configs}) > 1
+            )
+            if configs
+            else []
+        )
         if differing:
-            shown = "; ".join(f"{k}: " + ", ".join(sorted({json.dumps(c.get(k), sort_keys=True) for c in configs}))
-                              for k in differing[:5])
-            notes.append(f"{who}: the seeds' configs differ ({shown}{'; ...' if len(differing) > 5 else ''}); "
-                         "give different settings different exp names (sweep --exp-suffix)")
+            shown = "; ".join(
+                f"{k}: " + ", ".join(sorted({json.dumps(c.get(k), sort_keys=True) for c in configs}))
+                for k in differing[:5]
+            )
+            notes.append(
+                f"{who}: the seeds' configs differ ({shown}{'; ...' if len(differing) > 5 else ''}); "
+                "give different settings different exp names (sweep --exp-suffix)"
+            )
         for tag in (args.return_tag, *MOTIF_TAGS):
             lacking = [str(r.seed) for r in g.runs if tag not in r.scalars]
             if lacking:
                 notes.append(f"{who}: seed(s) {', '.join(lacking)} logged no {tag}")
 
-    lines = ["# cleancrit report", "",
-             f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
-             + ("" if args.include == "*" else f" matching `{args.include}`") + ".", "",
-             "## Definitions", "", DEFINITIONS.format(window=args.window, tag=args.return_tag, pct=pct, halfway=args.halfway,
-                                                     reps=args.bootstrap_reps), ""]
+    lines = [
+        "# cleancrit report",
+        "",
+        f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
+        + ("" if args.include == "*" else f" matching `{args.include}`")
+        + ".",
+        "",
+        "## Definitions",
+        "",
+        DEFINITIONS.format(
+            window=args.window, tag=args.return_tag, pct=pct, halfway=args.halfway, reps=args.bootstrap_reps
+        ),
+        "",
+    ]
     body: list[str] = ["## Learning curves (Fig. 4, Fig. 8)", ""]
     learning_figures(groups, args, body)
     body += ["## Ablation (Fig. 7)", ""]
     ablation_figures(groups, args, body)
 
-    body += ["## Returns and change against vanilla", "",
-             f"| algo | env | variant | seeds (finished) | steps | final return | change | return at {pct:g}% | change | wall time (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    body += [
+        "## Returns and change against vanilla",
+        "",
+        f"| algo | env | variant | seeds (finished) | steps | final return | change | return at {pct:g}% | change | wall time (s) |",  # noqa: E501
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for row in numbers["groups"]:
-        body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | {len(row['seeds'])} ({row['finished']}) | "
-                    f"{fmt(row['steps'], 0)} | {fmt(row['final_return'])} | {fmt_pct(row['final_change_pct'])} | "
-                    f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | {fmt_pct(row['halfway_change_pct'])} | "
-                    f"{fmt(row['wall_time_s'], 0)} |")
+        body.append(
+            f"| {row['algo']} | {row['env_id']} | {row['label']} | {len(row['seeds'])} ({row['finished']}) | "
+            f"{fmt(row['steps'], 0)} | {fmt(row['final_return'])} | {fmt_pct(row['final_change_pct'])} | "
+            f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | {fmt_pct(row['halfway_change_pct'])} | "
+            f"{fmt(row['wall_time_s'], 0)} |"
+        )
     body += ["", "## Time and steps to the lower converged score (Table 1)", ""]
     if numbers["comparisons"]:
-        body += ["| algo | env | variant | threshold | variant: steps | vanilla: steps | variant: seconds | vanilla: seconds |",
-                 "|---|---|---|---|---|---|---|---|"]
+        body += [
+            "| algo | env | variant | threshold | variant: steps | vanilla: steps | variant: seconds | vanilla: seconds |",  # noqa: E501
+            "|---|---|---|---|---|---|---|---|",
+        ]
         for c in numbers["comparisons"]:
             threshold = "n/a" if c["threshold"] is None else f"{c['threshold']:.1f}"
-            body.append(f"| {c['algo']} | {c['env_id']} | {c['label']} | {threshold} | "
-                        f"{fmt(c['steps'], 0, c['seeds'])} | {fmt(c['vanilla_steps'], 0, c['vanilla_seeds'])} | "
-                        f"{fmt(c['seconds'], 1, c['seeds'])} | {fmt(c['vanilla_seconds'], 1, c['vanilla_seeds'])} |")
+            body.append(
+                f"| {c['algo']} | {c['env_id']} | {c['label']} | {threshold} | "
+                f"{fmt(c['steps'], 0, c['seeds'])} | {fmt(c['vanilla_steps'], 0, c['vanilla_seeds'])} | "
+                f"{fmt(c['seconds'], 1, c['seeds'])} | {fmt(c['vanilla_seconds'], 1, c['vanilla_seeds'])} |"
+            )
     else:
         body.append("No group has a vanilla group of the same algorithm and env to compare with.")
 
-    body += ["", "## Motif proportions, first -> last logged value (Table 2)", "",
-             "| algo | env | variant | p4 | p5 | p9 | p10 |", "|---|---|---|---|---|---|---|"]
+    body += [
+        "",
+        "## Motif proportions, first -> last logged value (Table 2)",
+        "",
+        "| algo | env | variant | p4 | p5 | p9 | p10 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for row in numbers["groups"]:
         cells = [f"{fmt(row['motifs'][t]['first'], 4)} -> {fmt(row['motifs'][t]['last'], 4)}" for t in MOTIF_TAGS]
         body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | " + " | ".join(cells) + " |")
 
-    body += ["", "## Dose-response", "",
-             "Per seed: the last logged value of each statistic; mean ± the 95% t-interval's half-width "
-             "over seeds. Steps to the threshold average the seeds that reached it.", ""]
+    body += [
+        "",
+        "## Dose-response",
+        "",
+        "Per seed: the last logged value of each statistic; mean ± the 95% t-interval's half-width "
+        "over seeds. Steps to the threshold average the seeds that reached it.",
+        "",
+    ]
     dose_lines, numbers["dose_response"] = dose_section(
-        groups, lambda gs, g: vanilla_of(gs, g, args.baseline), args.dose_threshold,
+        groups,
+        lambda gs, g: vanilla_of(gs, g, args.baseline),
+        args.dose_threshold,
         lambda r: run_return(r, r.last_step, args.window, args.return_tag) if r.complete else math.nan,
-        lambda r, t: time_to_threshold(r, t, args.window, args.return_tag)[0], args.out, slug)
+        lambda r, t: time_to_threshold(r, t, args.window, args.return_tag)[0],
+        args.out,
+        slug,
+    )
     body += dose_lines or ["No algorithm and env has a baseline and two regularized groups.", ""]
 
     body += ["", "## Spectral radius, Lyapunov exponent, violation (Fig. 6)", ""]
     criticality_figures(groups, args, body, notes)
 
-    body += ["## Motif scatter before and after training (Fig. 5)", "",
-             "One seed per group (the lowest); points on the red line satisfy w_ij w_ji = w_ii w_jj.", ""]
+    body += [
+        "## Motif scatter before and after training (Fig. 5)",
+        "",
+        "One seed per group (the lowest); points on the red line satisfy w_ij w_ji = w_ii w_jj.",
+        "",
+    ]
     for g in groups:
         run = next((r for r in g.runs if r.images), None)
         if run is None:
@@ -747,21 +895,30 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         cells = []
         for tag in SCATTER_TAGS:
             if tag in run.images:
-                name = f"scatter_{slug(g.algo)}_{slug(g.env_id)}_{slug(g.label)}_seed{run.seed}_{tag.rsplit('_', 1)[-1]}.png"
+                name = f"scatter_{slug(g.algo)}_{slug(g.env_id)}_{slug(g.label)}_seed{run.seed}_{tag.rsplit('_', 1)[-1]}.png"  # noqa: E501
                 with open(os.path.join(args.out, name), "wb") as f:
                     f.write(run.images[tag])
                 cells.append(f"![{tag}]({name})")
         q13 = [r.scalars["crit/scatter_q13"].values for r in g.runs if "crit/scatter_q13" in r.scalars]
-        share = (f"; share of the motif pairs in quadrants I and III (w_ij w_ji and w_ii w_jj of one sign), "
-                 f"first -> last, mean over {len(q13)} seed(s): {np.mean([v[0] for v in q13]):.3f} -> "
-                 f"{np.mean([v[-1] for v in q13]):.3f}") if q13 else ""
+        share = (
+            (
+                f"; share of the motif pairs in quadrants I and III (w_ij w_ji and w_ii w_jj of one sign), "
+                f"first -> last, mean over {len(q13)} seed(s): {np.mean([v[0] for v in q13]):.3f} -> "
+                f"{np.mean([v[-1] for v in q13]):.3f}"
+            )
+            if q13
+            else ""
+        )
         body += [f"**{g.algo} {g.env_id} {g.label}**, seed {run.seed}{share}", "", " ".join(cells), ""]
 
     body += ["## Aggregate scores across envs (rliable-style)", ""]
     for algo, entry in aggregate.items():
-        body += [f"**{algo.upper()}**, envs: {', '.join(entry['envs'])}", "",
-                 "| variant | score | envs | runs | IQM [95% CI] | median [95% CI] | mean [95% CI] |",
-                 "|---|---|---|---|---|---|---|"]
+        body += [
+            f"**{algo.upper()}**, envs: {', '.join(entry['envs'])}",
+            "",
+            "| variant | score | envs | runs | IQM [95% CI] | median [95% CI] | mean [95% CI] |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for metric, per_label in entry["metrics"].items():
             for label, e in per_label.items():
                 cells = [f"{e[k]['estimate']:.3f} [{e[k]['low']:.3f}, {e[k]['high']:.3f}]" for k in AGGREGATES]
@@ -771,16 +928,27 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         body += ["", f"![aggregate {algo}]({figure})" if figure else "No env with distinct scores.", ""]
 
     lines += ["## What is missing or uneven", ""]
-    lines += [f"- {n}" for n in notes + skipped] if notes or skipped else ["Nothing: every group has "
-                                                                            "complete runs of equal length."]
+    lines += (
+        [f"- {n}" for n in notes + skipped]
+        if notes or skipped
+        else ["Nothing: every group has complete runs of equal length."]
+    )
     lines += [""] + body
     with open(os.path.join(args.out, "report.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     for row in numbers["groups"]:
         del row["_group"]
     with open(os.path.join(args.out, "report.json"), "w") as f:
-        json.dump({"definitions": {"window": args.window, "halfway": args.halfway}, **numbers,
-                   "aggregates": aggregate, "notes": notes + skipped}, f, indent=1)
+        json.dump(
+            {
+                "definitions": {"window": args.window, "halfway": args.halfway},
+                **numbers,
+                "aggregates": aggregate,
+                "notes": notes + skipped,
+            },
+            f,
+            indent=1,
+        )
     return os.path.join(args.out, "report.md")
 
 

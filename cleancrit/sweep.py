@@ -111,6 +111,7 @@ class Args:
 @dataclass(frozen=True)
 class RunSpec:
     """One run of the sweep; (env, exp_name, seed) finds it again in the runs folder."""
+
     algo: str
     env_id: str
     variant: str
@@ -125,6 +126,7 @@ class RunSpec:
 @dataclass
 class Job:
     """What one attempt needs; picklable, so a Ray task can run it on another node."""
+
     spec: RunSpec
     script: str
     argv: list[str]
@@ -183,9 +185,13 @@ def build_specs(args: Args) -> list[RunSpec]:
     if not args.env_ids:
         raise SweepError("no env ids given (--env-ids)")
     seeds = parse_seeds(args.seeds)
-    return [RunSpec(algo, env_id, variant, seed, f"{algo}_{variant}{args.exp_suffix}")
-            for algo in args.algos for env_id in args.env_ids for variant in args.variants
-            for seed in seeds]
+    return [
+        RunSpec(algo, env_id, variant, seed, f"{algo}_{variant}{args.exp_suffix}")
+        for algo in args.algos
+        for env_id in args.env_ids
+        for variant in args.variants
+        for seed in seeds
+    ]
 
 
 def read_run_dir(path: Path) -> tuple[str, dict, bool] | None:
@@ -220,10 +226,16 @@ def existing_runs(runs_dir: Path) -> dict[str, list[tuple[Path, dict, bool]]]:
 
 @functools.lru_cache(maxsize=None)
 def supports_resume(script: str) -> bool:
-    """Whether the algorithm has a --resume flag (the checkpoint recipe of cleancrit.checkpoint)."""
+    """Whether the algorithm has a --resume flag (cleancrit.run and cleancrit.checkpoint)."""
     try:
-        out = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True,
-                             timeout=120, cwd=tempfile.gettempdir(), env=child_env(1, str(PROJECT_ROOT)))
+        out = subprocess.run(
+            [sys.executable, str(script), "--help"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=tempfile.gettempdir(),
+            env=child_env(1, str(PROJECT_ROOT)),
+        )
     except (OSError, subprocess.TimeoutExpired):
         return False
     return "--resume" in out.stdout
@@ -265,8 +277,9 @@ def execute_run(job: Job) -> Result:
             err.write(header)
             out.flush()
             err.flush()
-            returncode = subprocess.run(command, cwd=scratch, stdout=out, stderr=err,
-                                        env=child_env(job.threads, job.project_root)).returncode
+            returncode = subprocess.run(
+                command, cwd=scratch, stdout=out, stderr=err, env=child_env(job.threads, job.project_root)
+            ).returncode
         run_dir = job.resume_dir or newest_run_dir(out_runs, job.spec.key, since=started - 1)
         result = Result(returncode, tail(log_stem + ".stderr.log"), run_dir)
         if job.copy_back:
@@ -309,8 +322,10 @@ class Progress:
             setattr(self, name, getattr(self, name) + delta)
         running = min(self.outstanding, self.capacity)
         pending = self.total - self.done - running - self.failed
-        line = (f"sweep: done {self.done}/{self.total} ({self.skipped} already complete) | "
-                f"running {running} | failed {self.failed} | pending {pending}")
+        line = (
+            f"sweep: done {self.done}/{self.total} ({self.skipped} already complete) | "
+            f"running {running} | failed {self.failed} | pending {pending}"
+        )
         if message:
             print(("\r\033[K" if self.tty else "") + message, flush=True)
         if line != self.last or message:
@@ -358,10 +373,15 @@ class RayBackend:
             if args.ray_address:
                 ray.init(address=args.ray_address, log_to_driver=False)
             else:  # a local instance with the same concurrency bound as the local backend
-                ray.init(num_cpus=workers * threads, num_gpus=None if args.num_gpus else 0,
-                         include_dashboard=False, log_to_driver=False)
-        self.task = ray.remote(execute_run).options(num_cpus=threads, num_gpus=args.num_gpus,
-                                                    max_retries=0)  # retries are the sweep's
+                ray.init(
+                    num_cpus=workers * threads,
+                    num_gpus=None if args.num_gpus else 0,
+                    include_dashboard=False,
+                    log_to_driver=False,
+                )
+        self.task = ray.remote(execute_run).options(
+            num_cpus=threads, num_gpus=args.num_gpus, max_retries=0
+        )  # retries are the sweep's
         resources = ray.cluster_resources()  # for the progress line: runs that fit at once
         self.capacity = int(resources.get("CPU", threads) // threads)
         if args.num_gpus:
@@ -392,21 +412,39 @@ def plan(args: Args, specs: list[RunSpec], runs_dir: Path, log_dir: Path, thread
     for spec in specs:
         dirs = found.get(spec.key, [])
         wanted = args.total_timesteps
-        if any(done and (wanted is None or config.get("total_timesteps") in (None, wanted))
-               for _, config, done in dirs):
+        if any(
+            done and (wanted is None or config.get("total_timesteps") in (None, wanted)) for _, config, done in dirs
+        ):
             complete += 1
             continue
         script = PROJECT_ROOT / "algos" / f"{spec.algo}_crit.py"
-        argv = ["--env-id", spec.env_id, "--seed", str(spec.seed), "--exp-name", spec.exp_name,
-                "--threads", str(threads)]
+        argv = [
+            "--env-id",
+            spec.env_id,
+            "--seed",
+            str(spec.seed),
+            "--exp-name",
+            spec.exp_name,
+            "--threads",
+            str(threads),
+        ]
         if args.total_timesteps is not None:
             argv += ["--total-timesteps", str(args.total_timesteps)]
         argv += VARIANT_FLAGS[spec.variant] + list(args.extra)
         resume_argv = ["--threads", str(threads)]
         if args.total_timesteps is not None:
             resume_argv += ["--total-timesteps", str(args.total_timesteps)]
-        job = Job(spec, str(script), argv, str(runs_dir.resolve()), str(log_dir.resolve() / spec.key),
-                  threads, str(PROJECT_ROOT), args.ray_copy_back, resume_argv=resume_argv)
+        job = Job(
+            spec,
+            str(script),
+            argv,
+            str(runs_dir.resolve()),
+            str(log_dir.resolve() / spec.key),
+            threads,
+            str(PROJECT_ROOT),
+            args.ray_copy_back,
+            resume_argv=resume_argv,
+        )
         unfinished = [p for p, config, done in dirs if not done and has_checkpoint(str(p))]
         if unfinished and can_resume(args, job):
             job.resume_dir = str(unfinished[-1].resolve())
@@ -415,8 +453,9 @@ def plan(args: Args, specs: list[RunSpec], runs_dir: Path, log_dir: Path, thread
 
 
 def has_checkpoint(run_dir: str | None) -> bool:
-    return run_dir is not None and any(os.path.isfile(os.path.join(run_dir, name))
-                                       for name in ("checkpoint.pt", "checkpoint.prev.pt"))
+    return run_dir is not None and any(
+        os.path.isfile(os.path.join(run_dir, name)) for name in ("checkpoint.pt", "checkpoint.prev.pt")
+    )
 
 
 def can_resume(args: Args, job: Job) -> bool:
@@ -439,10 +478,13 @@ def run_sweep(args: Args) -> int:
     runs_dir = Path(args.runs_dir)
     log_dir = Path(args.log_dir) if args.log_dir else runs_dir / "sweep_logs"
     jobs, complete = plan(args, specs, runs_dir, log_dir, threads)
-    print(f"sweep: {len(specs)} runs ({len(args.algos)} algorithms x {len(args.env_ids)} envs x "
-          f"{len(args.variants)} variants x {len(specs) // (len(args.algos) * len(args.env_ids) * len(args.variants))} "
-          f"seeds), {complete} already complete, {sum(j.resume_dir is not None for j in jobs)} to resume; "
-          f"backend {args.backend}, {workers} workers x {threads} threads", flush=True)
+    print(
+        f"sweep: {len(specs)} runs ({len(args.algos)} algorithms x {len(args.env_ids)} envs x "
+        f"{len(args.variants)} variants x {len(specs) // (len(args.algos) * len(args.env_ids) * len(args.variants))} "
+        f"seeds), {complete} already complete, {sum(j.resume_dir is not None for j in jobs)} to resume; "
+        f"backend {args.backend}, {workers} workers x {threads} threads",
+        flush=True,
+    )
     if args.dry_run:
         for job in jobs:
             argv = ["--resume", job.resume_dir, *job.resume_argv] if job.resume_dir else job.argv
@@ -469,24 +511,31 @@ def run_sweep(args: Args) -> int:
                     for stream, text in result.logs.items():
                         with open(f"{job.log_stem}.{stream}.log", "a") as f:
                             f.write(text)
-                finished = result.returncode == 0 and result.run_dir is not None and \
-                    os.path.isfile(os.path.join(result.run_dir, "done.json"))
+                finished = (
+                    result.returncode == 0
+                    and result.run_dir is not None
+                    and os.path.isfile(os.path.join(result.run_dir, "done.json"))
+                )
                 name = os.path.basename(result.run_dir) if result.run_dir else job.spec.key
                 if finished:
                     progress.update(f"finished {name}", done=+1, outstanding=-1)
                 elif job.attempt <= args.retries:
                     # continue from the failed attempt's checkpoint when there is one (a stopped
                     # or killed run), else start afresh
-                    resume_dir = result.run_dir if has_checkpoint(result.run_dir) and can_resume(args, job) \
-                        else None
+                    resume_dir = result.run_dir if has_checkpoint(result.run_dir) and can_resume(args, job) else None
                     retry = dataclasses.replace(job, attempt=job.attempt + 1, resume_dir=resume_dir)
-                    progress.update(f"failed {name} (exit {result.returncode}), attempt {retry.attempt} "
-                                    f"of {args.retries + 1} follows; log {job.log_stem}.stderr.log")
+                    progress.update(
+                        f"failed {name} (exit {result.returncode}), attempt {retry.attempt} "
+                        f"of {args.retries + 1} follows; log {job.log_stem}.stderr.log"
+                    )
                     handles[backend.submit(retry)] = retry
                 else:
                     failures[job.spec] = (job, result)
-                    progress.update(f"failed {name} (exit {result.returncode}) after {job.attempt} attempts",
-                                    failed=+1, outstanding=-1)
+                    progress.update(
+                        f"failed {name} (exit {result.returncode}) after {job.attempt} attempts",
+                        failed=+1,
+                        outstanding=-1,
+                    )
     except KeyboardInterrupt:
         progress.close()
         print("sweep: interrupted; runs in flight were stopped (finished ones are kept and skipped next time)")
@@ -508,8 +557,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     extra: list[str] = []
     if "--" in argv:  # everything after -- goes to every run unchanged
-        extra = argv[argv.index("--") + 1:]
-        argv = argv[:argv.index("--")]
+        extra = argv[argv.index("--") + 1 :]
+        argv = argv[: argv.index("--")]
     args = dataclasses.replace(tyro.cli(Args, args=argv), extra=tuple(extra))
     try:
         return run_sweep(args)

@@ -16,25 +16,46 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 import crit_core
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OFF_POLICY_TINY = ["--total-timesteps", "1200", "--learning-starts", "900", "--hidden-size", "16",
-                   "--critic-hidden-size", "8", "--batch-size", "4", "--seq-len", "4", "--burn-in", "2",
-                   "--log-every", "100", "--diag-every", "200", "--train-every", "2"]
-VPG_TINY = ["--total-timesteps", "2048", "--num-envs", "2", "--num-steps", "128", "--seq-len", "16",
-            "--hidden-size", "16", "--num-minibatches", "2", "--vf-epochs", "2", "--diag-every", "2"]
+OFF_POLICY_TINY = (
+    "--total-timesteps 1200 --learning-starts 900 --hidden-size 16 --critic-hidden-size 8 "
+    "--batch-size 4 --seq-len 4 --burn-in 2 --log-every 100 --diag-every 200 --train-every 2"
+).split()
+VPG_TINY = (
+    "--total-timesteps 2048 --num-envs 2 --num-steps 128 --seq-len 16 --hidden-size 16 "
+    "--num-minibatches 2 --vf-epochs 2 --diag-every 2"
+).split()
 TINY = {"vpg": VPG_TINY, "ddpg": OFF_POLICY_TINY, "td3": OFF_POLICY_TINY, "sac": OFF_POLICY_TINY}
-LOSS_TAGS = {"vpg": {"losses/policy_loss", "losses/value_loss", "losses/replay_logprob_error"},
-             "ddpg": {"losses/qf1_loss", "losses/actor_loss"},
-             "td3": {"losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss"},
-             "sac": {"losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss", "losses/alpha"}}
-CRIT_TAGS = {"crit/p4", "crit/p5", "crit/p9", "crit/p10", "crit/motif_loss", "crit/criticality_loss",
-             "crit/mean_violation", "crit/rho_I_plus_dtW", "crit/rho_W", "crit/lyapunov_max",
-             "crit/hidden_rms"}
+LOSS_TAGS = {
+    "vpg": {"losses/policy_loss", "losses/value_loss", "losses/replay_logprob_error"},
+    "ddpg": {"losses/qf1_loss", "losses/actor_loss"},
+    "td3": {"losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss"},
+    "sac": {"losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss", "losses/alpha"},
+}
+CRIT_TAGS = {
+    "crit/p4",
+    "crit/p5",
+    "crit/p9",
+    "crit/p10",
+    "crit/motif_loss",
+    "crit/criticality_loss",
+    "crit/mean_violation",
+    "crit/rho_I_plus_dtW",
+    "crit/rho_W",
+    "crit/lyapunov_max",
+    "crit/hidden_rms",
+}
 
 
 def run(algo, args, cwd):
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    return subprocess.run([sys.executable, os.path.join(ROOT, "algos", f"{algo}_crit.py"), *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300, env=env)
+    return subprocess.run(
+        [sys.executable, os.path.join(ROOT, "algos", f"{algo}_crit.py"), *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
 
 
 @pytest.mark.parametrize("algo", ["vpg", "ddpg", "td3", "sac"])
@@ -100,8 +121,11 @@ def test_evaluations_leave_training_alone(tmp_path, algo):
     reports for the saved model (same seed, same episodes)."""
     weights, evals = {}, None
     for every in (0, 500):
-        res = run(algo, OFF_POLICY_TINY + ["--exp-name", f"e{every}", "--eval-every", str(every),
-                                           "--eval-episodes", "3"], tmp_path)
+        res = run(
+            algo,
+            OFF_POLICY_TINY + ["--exp-name", f"e{every}", "--eval-every", str(every), "--eval-episodes", "3"],
+            tmp_path,
+        )
         assert res.returncode == 0, res.stderr[-3000:]
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*__e{every}__*"))
         weights[every] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]
@@ -114,8 +138,13 @@ def test_evaluations_leave_training_alone(tmp_path, algo):
     assert [s for s, _ in evals] == [500, 1000, 1200]
     for name, w in weights[0].items():
         assert torch.equal(w, weights[500][name]), name
-    record = subprocess.run([sys.executable, "-m", "cleancrit.evaluate", run_dir, "--episodes", "3"],
-                            cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    record = subprocess.run(
+        [sys.executable, "-m", "cleancrit.evaluate", run_dir, "--episodes", "3"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert record.returncode == 0, record.stderr[-2000:]
     assert json.load(open(os.path.join(run_dir, "eval.json")))["mean_return"] == pytest.approx(evals[-1][1], abs=1e-4)
 
@@ -141,16 +170,24 @@ def test_stored_actor_states(tmp_path, algo):
 def test_masked_task_and_no_memory(tmp_path):
     res = run("td3", OFF_POLICY_TINY + ["--env-id", "cleancrit/HalfCheetah-P-v5", "--no-memory"], tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
+    (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
+    model = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)
+    # the cores read HalfCheetah's 8 joint positions and, without memory, no previous action
+    assert model["actor"]["core.weight_ih"].shape == (16, 8) and model["qf1"]["core.weight_ih"].shape[1] == 8
+    assert model["args"]["memory"] is False
 
 
-@pytest.mark.parametrize("algo,flags,message", [
-    ("td3", ["--env-id", "CartPole-v1"], "continuous (Box) actions"),
-    ("sac", ["--batch-size", "0"], "--batch-size must be > 0"),
-    ("ddpg", ["--tau", "1.5"], "--tau must be in (0, 1]"),
-    ("td3", ["--env-id", "NoSuchEnv-v0"], "NoSuchEnv-v0"),
-    ("vpg", ["--num-minibatches", "1000"], "exceeds"),
-    ("vpg", ["--learning-rate", "-1"], "--learning-rate must be > 0"),
-])
+@pytest.mark.parametrize(
+    "algo,flags,message",
+    [
+        ("td3", ["--env-id", "CartPole-v1"], "continuous (Box) actions"),
+        ("sac", ["--batch-size", "0"], "--batch-size must be > 0"),
+        ("ddpg", ["--tau", "1.5"], "--tau must be in (0, 1]"),
+        ("td3", ["--env-id", "NoSuchEnv-v0"], "NoSuchEnv-v0"),
+        ("vpg", ["--num-minibatches", "1000"], "exceeds"),
+        ("vpg", ["--learning-rate", "-1"], "--learning-rate must be > 0"),
+    ],
+)
 def test_bad_input_is_one_line(tmp_path, algo, flags, message):
     res = run(algo, TINY[algo] + flags, tmp_path)
     assert res.returncode != 0

@@ -24,16 +24,19 @@ from cleancrit.evaluate import main as evaluate_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "algos", "ppo_crit.py")
-TINY = ["--total-timesteps", "1024", "--num-envs", "2", "--num-steps", "64", "--seq-len", "16",
-        "--hidden-size", "16", "--update-epochs", "1", "--num-minibatches", "2", "--diag-every", "100"]
+TINY = (
+    "--total-timesteps 1024 --num-envs 2 --num-steps 64 --seq-len 16 --hidden-size 16 "
+    "--update-epochs 1 --num-minibatches 2 --diag-every 100"
+).split()
 BATCH, TOTAL = 128, 1024
 ALL_STEPS = list(range(BATCH, TOTAL + 1, BATCH))
 ENV = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)  # PYTHONPATH: tests.faulty_envs
 
 
 def run(args, cwd):
-    return subprocess.run([sys.executable, SCRIPT, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300, env=ENV)
+    return subprocess.run(
+        [sys.executable, SCRIPT, *args], cwd=cwd, capture_output=True, text=True, timeout=300, env=ENV
+    )
 
 
 def start(args, cwd):
@@ -89,6 +92,7 @@ def finished_run(tmp_path_factory):
 
 # --- the checkpoint module on its own ----------------------------------------------------
 
+
 def test_save_rotates_and_refuses_non_finite(tmp_path):
     ck.save_checkpoint(str(tmp_path), {"global_step": 1, "w": torch.ones(2)})
     ck.save_checkpoint(str(tmp_path), {"global_step": 2, "w": torch.ones(2)})
@@ -133,6 +137,7 @@ def test_rng_round_trip():
 
 
 # --- kill, stop, resume --------------------------------------------------------------------
+
 
 def test_sigkill_then_resume(tmp_path):
     proc = start([*TINY, "--checkpoint-every", "2"], tmp_path)
@@ -192,6 +197,7 @@ def test_nan_loss_stops_and_keeps_last_good_checkpoint(tmp_path):
 
 # --- bad input -----------------------------------------------------------------------------
 
+
 def _load_ppo():
     spec = importlib.util.spec_from_file_location("ppo_crit_under_test", SCRIPT)
     module = importlib.util.module_from_spec(spec)
@@ -203,33 +209,43 @@ def _load_ppo():
 def _fake_run(path, algo="ppo", **args):
     ppo = _load_ppo()
     os.makedirs(path, exist_ok=True)
-    ck.save_checkpoint(str(path), {"algo": algo, "global_step": 0, "run_name": "x",
-                                   "args": dataclasses.asdict(ppo.Args(**args))})
+    ck.save_checkpoint(
+        str(path), {"algo": algo, "global_step": 0, "run_name": "x", "args": dataclasses.asdict(ppo.Args(**args))}
+    )
     return str(path)
 
 
-@pytest.mark.parametrize("bad,message", [
-    (["--learning-rate", "0"], "--learning-rate must be > 0, got 0.0"),
-    (["--learning-rate", "-1e-3"], "--learning-rate must be > 0"),
-    (["--learning-rate", "nan"], "--learning-rate must be a finite number, got nan"),
-    (["--learning-rate", "1e38"], "--learning-rate must be < 1 (Adam moves each weight by about the learning rate per step), got 1e+38"),
-    (["--ent-coef", "nan"], "--ent-coef must be a finite number, got nan"),
-    (["--num-envs", "0"], "--num-envs must be > 0"),
-    (["--num-steps", "-64"], "--num-steps must be > 0"),
-    (["--hidden-size", "0"], "--hidden-size must be > 0"),
-    (["--update-epochs", "0"], "--update-epochs must be > 0"),
-    (["--num-minibatches", "1000"], "--num-minibatches 1000 exceeds the 8 sequences"),
-    (["--preset", "fast"], "unknown --preset 'fast' (choices: default, paper)"),
-    (["--checkpoint-every", "-1"], "--checkpoint-every must be >= 0"),
-    (["--gamma", "1.5"], "--gamma must be in [0, 1]"),
-    (["--env-id", "NoSuchEnv-v0"], "unknown env id 'NoSuchEnv-v0'"),
-    (["--resume", "runs/nope"], "no such run directory: runs/nope"),
-    (["--resume", "EMPTY"], "no usable checkpoint in EMPTY: checkpoint.pt missing; checkpoint.prev.pt missing"),
-    (["--resume", "CORRUPT"], "no usable checkpoint in CORRUPT: checkpoint.pt unreadable"),
-    (["--resume", "TD3"], "is a 'td3' checkpoint, not 'ppo'"),
-    (["--resume", "OK", "--hidden-size", "32"], "--resume: --hidden-size 32 differs from the run's 16"),
-    (["--resume", "OK", "--env-id", "CartPole-v1"], "--env-id CartPole-v1 differs from the run's InvertedPendulum-v5"),
-])
+@pytest.mark.parametrize(
+    "bad,message",
+    [
+        (["--learning-rate", "0"], "--learning-rate must be > 0, got 0.0"),
+        (["--learning-rate", "-1e-3"], "--learning-rate must be > 0"),
+        (["--learning-rate", "nan"], "--learning-rate must be a finite number, got nan"),
+        (
+            ["--learning-rate", "1e38"],
+            "--learning-rate must be < 1 (Adam moves each weight by about the learning rate per step), got 1e+38",
+        ),
+        (["--ent-coef", "nan"], "--ent-coef must be a finite number, got nan"),
+        (["--num-envs", "0"], "--num-envs must be > 0"),
+        (["--num-steps", "-64"], "--num-steps must be > 0"),
+        (["--hidden-size", "0"], "--hidden-size must be > 0"),
+        (["--update-epochs", "0"], "--update-epochs must be > 0"),
+        (["--num-minibatches", "1000"], "--num-minibatches 1000 exceeds the 8 sequences"),
+        (["--preset", "fast"], "unknown --preset 'fast' (choices: default, paper)"),
+        (["--checkpoint-every", "-1"], "--checkpoint-every must be >= 0"),
+        (["--gamma", "1.5"], "--gamma must be in [0, 1]"),
+        (["--env-id", "NoSuchEnv-v0"], "unknown env id 'NoSuchEnv-v0'"),
+        (["--resume", "runs/nope"], "no such run directory: runs/nope"),
+        (["--resume", "EMPTY"], "no usable checkpoint in EMPTY: checkpoint.pt missing; checkpoint.prev.pt missing"),
+        (["--resume", "CORRUPT"], "no usable checkpoint in CORRUPT: checkpoint.pt unreadable"),
+        (["--resume", "TD3"], "is a 'td3' checkpoint, not 'ppo'"),
+        (["--resume", "OK", "--hidden-size", "32"], "--resume: --hidden-size 32 differs from the run's 16"),
+        (
+            ["--resume", "OK", "--env-id", "CartPole-v1"],
+            "--env-id CartPole-v1 differs from the run's InvertedPendulum-v5",
+        ),
+    ],
+)
 def test_bad_input_one_line_before_training(tmp_path, monkeypatch, capsys, bad, message):
     """In-process (main() as the CLI runs it): a one-line error, exit code 1, nothing trained."""
     monkeypatch.chdir(tmp_path)
@@ -257,6 +273,7 @@ def test_bad_input_exit_code_from_the_shell(tmp_path):
 
 # --- determinism ----------------------------------------------------------------------------
 
+
 def test_same_seed_same_numbers_other_seed_differs(finished_run, tmp_path):
     """The finished run (seed 1, checkpoint every 2) against seed 1 without checkpoints and
     seed 2: checkpointing does not perturb the run, and the seed matters."""
@@ -273,10 +290,16 @@ def test_same_seed_same_numbers_other_seed_differs(finished_run, tmp_path):
 
 # --- evaluation -----------------------------------------------------------------------------
 
+
 def test_evaluate_writes_eval_json(finished_run, tmp_path):
     run_dir = str(shutil.copytree(finished_run, tmp_path / "run"))
-    res = subprocess.run([sys.executable, "-m", "cleancrit.evaluate", str(run_dir), "--episodes", "3"],
-                         capture_output=True, text=True, timeout=300, env=ENV)
+    res = subprocess.run(
+        [sys.executable, "-m", "cleancrit.evaluate", str(run_dir), "--episodes", "3"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=ENV,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     record = json.load(open(os.path.join(run_dir, "eval.json")))
     assert record["algo"] == "ppo" and record["global_step"] == TOTAL and record["episodes"] == 3

@@ -31,18 +31,24 @@ ENV = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)  # PYTHONPATH: test
 OFF_POLICY = ["ddpg", "td3", "sac"]
 ALGOS = ["vpg", *OFF_POLICY]
 # off-policy: 900 random steps, then an update every 2 steps; a checkpoint every 100 env steps
-OFF_TINY = ["--total-timesteps", "1200", "--learning-starts", "900", "--hidden-size", "16",
-            "--critic-hidden-size", "8", "--q-hidden-size", "16", "--batch-size", "4", "--seq-len", "4",
-            "--burn-in", "2", "--log-every", "100", "--diag-every", "200", "--train-every", "2",
-            "--checkpoint-every", "100"]
+OFF_TINY = (
+    "--total-timesteps 1200 --learning-starts 900 --hidden-size 16 --critic-hidden-size 8 "
+    "--q-hidden-size 16 --batch-size 4 --seq-len 4 --burn-in 2 --log-every 100 --diag-every "
+    "200 --train-every 2 --checkpoint-every 100"
+).split()
 # VPG: 8 updates of 128 steps, a checkpoint every 2 updates
-VPG_TINY = ["--total-timesteps", "1024", "--num-envs", "2", "--num-steps", "64", "--hidden-size", "16",
-            "--num-minibatches", "2", "--vf-epochs", "1", "--diag-every", "100", "--checkpoint-every", "2"]
+VPG_TINY = (
+    "--total-timesteps 1024 --num-envs 2 --num-steps 64 --hidden-size 16 --num-minibatches 2 "
+    "--vf-epochs 1 --diag-every 100 --checkpoint-every 2"
+).split()
 TINY = {"vpg": VPG_TINY} | {a: OFF_TINY for a in OFF_POLICY}
 TOTAL = {"vpg": 1024} | {a: 1200 for a in OFF_POLICY}
-LOSSES = {"vpg": ("losses/policy_loss", "losses/value_loss"), "ddpg": ("losses/qf1_loss", "losses/actor_loss"),
-          "td3": ("losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss"),
-          "sac": ("losses/qf1_loss", "losses/actor_loss", "losses/alpha")}
+LOSSES = {
+    "vpg": ("losses/policy_loss", "losses/value_loss"),
+    "ddpg": ("losses/qf1_loss", "losses/actor_loss"),
+    "td3": ("losses/qf1_loss", "losses/qf2_loss", "losses/actor_loss"),
+    "sac": ("losses/qf1_loss", "losses/actor_loss", "losses/alpha"),
+}
 
 
 def script(algo):
@@ -63,6 +69,7 @@ def run_here(monkeypatch, capsys):
     """run_here(algo, args, cwd) -> (exit code, stdout, stderr): the script's main() as the CLI
     runs it, in this process; a sys.exit(message) counts as exit code 1 with the message on
     stderr, as from the shell."""
+
     def call(algo, args, cwd, patch=None):
         monkeypatch.chdir(cwd)
         monkeypatch.setattr(sys, "argv", [script(algo), *args])
@@ -79,6 +86,7 @@ def run_here(monkeypatch, capsys):
         if isinstance(code, str):
             code, err = 1, err + code + "\n"
         return code, out, err
+
     return call
 
 
@@ -122,6 +130,7 @@ _finished = {}
 @pytest.fixture
 def finished(tmp_path_factory, run_here):
     """finished(algo): a complete tiny run of algo (made once; copy it to change it)."""
+
     def get(algo):
         if algo not in _finished:
             cwd = tmp_path_factory.mktemp(f"finished_{algo}")
@@ -129,10 +138,12 @@ def finished(tmp_path_factory, run_here):
             assert code == 0, err[-3000:]
             _finished[algo] = the_run(cwd)
         return _finished[algo]
+
     return get
 
 
 # --- stop, kill, resume ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("algo", ALGOS)
 def test_sigterm_then_resume(tmp_path, finished, run_here, algo):
@@ -187,8 +198,10 @@ def test_resume_extends_and_refuses_changes(tmp_path, finished, run_here):
     """A changed setting is refused in one line; a resume of a finished run has nothing to do;
     a larger --total-timesteps extends it (and done.json follows)."""
     run_dir = str(shutil.copytree(finished("ddpg"), tmp_path / "runs" / "r"))
-    for flags, message in ((["--hidden-size", "32"], "--resume: --hidden-size 32 differs from the run's 16"),
-                           (["--buffer-size", "5000"], "--buffer-size 5000 differs from the run's 1000000")):
+    for flags, message in (
+        (["--hidden-size", "32"], "--resume: --hidden-size 32 differs from the run's 16"),
+        (["--buffer-size", "5000"], "--buffer-size 5000 differs from the run's 1000000"),
+    ):
         code, _, err = run_here("ddpg", ["--resume", run_dir, *flags], tmp_path)
         assert code == 1 and err.startswith("ddpg_crit.py: error: ") and message in err, err
         assert err.count("\n") == 1, err
@@ -201,14 +214,18 @@ def test_resume_extends_and_refuses_changes(tmp_path, finished, run_here):
 
 # --- numerical faults -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("algo,env,extra,message,kept", [
-    # NaN rewards after 300 steps per env: VPG's loss (update 5); off-policy: refused before
-    # they reach the replay buffer (which every later checkpoint would hold)
-    ("vpg", "NanReward-v0", ["--checkpoint-every", "1"], "policy loss is nan at step 640", 512),
-    ("ddpg", "NanReward-v0", [], "the reward went non-finite at step 301", 300),
-    ("td3", "NanObs-v0", [], "the observation went non-finite at step 301", 300),
-    ("sac", "NanReward-v0", [], "the reward went non-finite at step 301", 300),
-])
+
+@pytest.mark.parametrize(
+    "algo,env,extra,message,kept",
+    [
+        # NaN rewards after 300 steps per env: VPG's loss (update 5); off-policy: refused before
+        # they reach the replay buffer (which every later checkpoint would hold)
+        ("vpg", "NanReward-v0", ["--checkpoint-every", "1"], "policy loss is nan at step 640", 512),
+        ("ddpg", "NanReward-v0", [], "the reward went non-finite at step 301", 300),
+        ("td3", "NanObs-v0", [], "the observation went non-finite at step 301", 300),
+        ("sac", "NanReward-v0", [], "the reward went non-finite at step 301", 300),
+    ],
+)
 def test_nan_stops_and_keeps_last_good_checkpoint(tmp_path, run_here, algo, env, extra, message, kept):
     code, _, err = run_here(algo, [*TINY[algo], "--env-id", f"tests.faulty_envs:{env}", *extra], tmp_path)
     assert code == 1 and f"{algo}_crit.py: error: {message}; stopped, " in err, err[-3000:]
@@ -224,9 +241,11 @@ def test_diverging_ddpg_loss_stops_at_last_good_checkpoint(tmp_path, run_here):
     TD targets run without gradients) diverges at the first update (step 900): the loss check
     stops the run before the checkpoint of that step, the one of step 800 stays. (A learning
     rate of 1e30 used to do this; rates >= 1 are now refused before training.)"""
+
     def nan_when_training(module):
         forward = module.Actor.forward
         module.Actor.forward = lambda self, s: forward(self, s) * (float("nan") if torch.is_grad_enabled() else 1.0)
+
     code, _, err = run_here("ddpg", OFF_TINY, tmp_path, patch=nan_when_training)
     assert code == 1 and "actor loss is nan at step 900; stopped," in err, err[-3000:]
     assert "keeps the checkpoint of step 800" in err, err
@@ -280,8 +299,9 @@ def test_bad_input_one_line_before_training(tmp_path, monkeypatch, algo, bad, me
     module = load(algo)
     for name, owner in (("PPO", "ppo"), ("OK", algo)):
         os.makedirs(name)
-        ck.save_checkpoint(name, {"algo": owner, "global_step": 0, "run_name": "x",
-                                  "args": dataclasses.asdict(module.Args())})
+        ck.save_checkpoint(
+            name, {"algo": owner, "global_step": 0, "run_name": "x", "args": dataclasses.asdict(module.Args())}
+        )
     flags = bad if bad[0] == "--resume" else [*TINY[algo], *bad]  # a resumed run takes its saved flags
     monkeypatch.setattr(sys, "argv", [script(algo), *flags])
     with pytest.raises(SystemExit) as exit_:
@@ -293,6 +313,7 @@ def test_bad_input_one_line_before_training(tmp_path, monkeypatch, algo, bad, me
 
 
 # --- determinism ------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("algo", ALGOS)
 def test_same_seed_same_numbers_other_seed_differs(tmp_path, finished, run_here, algo):
@@ -309,11 +330,12 @@ def test_same_seed_same_numbers_other_seed_differs(tmp_path, finished, run_here,
         series[name] = all_scalars(run_dir)
     for tag in (*LOSSES[algo], "charts/episodic_return"):
         same = series["same"][tag]
-        assert len(same) >= 2 and same == reference[tag][:len(same)], tag
+        assert len(same) >= 2 and same == reference[tag][: len(same)], tag
         assert series["other"][tag][:2] != same[:2], tag
 
 
 # --- evaluation -------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("algo", ALGOS)
 def test_evaluate_writes_eval_json(tmp_path, finished, algo):

@@ -34,7 +34,7 @@ def brute_force_triads(adj):
                 continue
             # the edges between the mutual pair {a, b} and c
             ac, ca, bc, cb = adj[a, c], adj[c, a], adj[b, c], adj[c, b]
-            for x, y, xc, cx, yc, cy in ((a, b, ac, ca, bc, cb), (b, a, bc, cb, ac, ca)):
+            for x, y, xc, cx, yc, cy in ((a, b, ac, ca, bc, cb), (b, a, bc, cb, ac, ca)):  # noqa: B007 (names for reading)
                 if xc and not cx and not yc and not cy:
                     counts["111U"] += 1  # x<->y, x->c, y-c empty
                 if cx and not xc and not yc and not cy:
@@ -58,13 +58,15 @@ def test_counts_match_brute_force_and_networkx(N, density, seed):
     G.add_nodes_from(range(N))
     G.add_edges_from((i, j) for i in range(N) for j in range(N) if adj[i, j])
     census = nx.triadic_census(G)
-    np.testing.assert_allclose(counts, [census["111U"], census["111D"], 2 * census["120U"],
-                                        2 * census["120D"]], atol=1e-6)
+    np.testing.assert_allclose(
+        counts, [census["111U"], census["111D"], 2 * census["120U"], 2 * census["120D"]], atol=1e-6
+    )
     assert expected.sum() > 0, "graph too sparse to test anything"
     props = cc.motif_proportions(W, amp=1e6).numpy()
     c3 = math.comb(N, 3)
-    np.testing.assert_allclose(props, [census["111U"] / c3, census["111D"] / c3,
-                                       census["120U"] / c3, census["120D"] / c3], atol=1e-9)
+    np.testing.assert_allclose(
+        props, [census["111U"] / c3, census["111D"] / c3, census["120U"] / c3, census["120D"] / c3], atol=1e-9
+    )
 
 
 def test_table2_calibration_default_init():
@@ -93,6 +95,7 @@ def test_gradcheck_float64():
         W0, W1, W3 = Ab * Ab.T, A * Ab.T, A * A.T
         M = W1 @ W0 + W1.T @ W0 + W1 @ W1.T + W1.T @ W1
         return (cc.pair_violation(w) * W3 * M).sum() / (W3 * M).sum()
+
     assert torch.autograd.gradcheck(frozen, (W,))
     (expected,) = torch.autograd.grad(frozen(W), W)
     torch.testing.assert_close(grad, expected)
@@ -130,16 +133,26 @@ def test_criticality_loss_zero_exactly_on_critical_pairs():
 
 
 def test_theorem2_sign_decides_stability():
+    """Theorem 2 on a pair with negative self-weights: its 2x2 block is stable iff
+    w12 w21 < w11 w22, and crit_core.pair_violation is zero exactly on the boundary, where the
+    block's largest real eigenvalue is 0 (the oracle: torch.linalg.eigvals)."""
     g = torch.Generator().manual_seed(5)
+    checked = 0
     for _ in range(2000):
         w11, w22 = -(0.05 + torch.rand(2, generator=g)).double()
         w12, w21 = (2 * torch.rand(2, generator=g) - 1).double() * 2
+        W = torch.stack([torch.stack([w11, w12]), torch.stack([w21, w22])])
         det_gap = (w12 * w21 - w11 * w22).item()
-        if abs(det_gap) < 1e-6:
+        assert cc.pair_violation(W)[0, 1].item() == pytest.approx(det_gap**2, rel=1e-12, abs=1e-15)
+        if abs(det_gap) < 1e-6 or abs(w21) < 1e-3:
             continue
-        eig = torch.linalg.eigvals(torch.tensor([[w11, w12], [w21, w22]]))
-        stable = eig.real.max().item() < 0
+        stable = torch.linalg.eigvals(W).real.max().item() < 0
         assert stable == (det_gap < 0), (w11, w12, w21, w22)
+        W[0, 1] = w11 * w22 / w21  # onto the boundary w12 w21 = w11 w22
+        assert cc.pair_violation(W)[0, 1].item() < 1e-24
+        assert abs(torch.linalg.eigvals(W).real.max().item()) < 1e-9
+        checked += 1
+    assert checked > 1500
 
 
 def tanh_rnn_exponent(g, N=400, T=300, seed=0):
@@ -184,7 +197,9 @@ def test_core_resets_and_shapes():
     assert out.shape == (5, 2, 16) and torch.equal(out[-1], h)
     fresh, _ = core(x[2:, 1:], torch.zeros(1, 16))  # env 1 restarted at t = 2 from zeros
     torch.testing.assert_close(out[2:, 1:], fresh)
-    torch.testing.assert_close(out[1, 0], out[0, 0] + torch.tanh(out[0, 0] @ core.W.T + x[1, 0] @ core.weight_ih.T + core.bias))
+    torch.testing.assert_close(
+        out[1, 0], out[0, 0] + torch.tanh(out[0, 0] @ core.W.T + x[1, 0] @ core.weight_ih.T + core.bias)
+    )
 
 
 def test_inits():
@@ -215,8 +230,20 @@ def test_scatter_and_diagnostics():
     x, y = cc.motif_scatter(W)
     assert len(x) == len(y) > 0
     d = cc.diagnostics(W, cc.CritConfig(), preact=torch.zeros(10, 2, 30), hidden=torch.ones(10, 2, 30))
-    for key in ("p4", "p10", "num9", "motif_loss", "criticality_loss", "mean_violation",
-                "rho_I_plus_dtW", "max_re_eig_W", "rho_W", "lyapunov_max", "rho_J_traj", "hidden_rms"):
+    for key in (
+        "p4",
+        "p10",
+        "num9",
+        "motif_loss",
+        "criticality_loss",
+        "mean_violation",
+        "rho_I_plus_dtW",
+        "max_re_eig_W",
+        "rho_W",
+        "lyapunov_max",
+        "rho_J_traj",
+        "hidden_rms",
+    ):
         assert math.isfinite(d[key]), key
     assert d["hidden_rms"] == pytest.approx(1.0)
 
@@ -232,6 +259,7 @@ def test_variant_names():
 # Criticality terms, both L_crit forms, the lazy scale and the spectral diagnostics against
 # independent oracles: an enumeration of ordered triples, and matrices of known spectrum.
 
+
 def brute_force_criticality(W):
     """(Num_k, Cri_k) for k = 4, 5, 9, 10 by enumerating ordered triples (i, j, c) of a hardened
     adjacency (edge i->j where |w_ij| > 0.05): i<->j is the mutual pair, c the third node, and
@@ -246,10 +274,12 @@ def brute_force_criticality(W):
         only_ic, only_ci = a[i, c] and not a[c, i], a[c, i] and not a[i, c]
         only_jc, only_cj = a[j, c] and not a[c, j], a[c, j] and not a[j, c]
         none_jc = not a[j, c] and not a[c, j]
-        motifs = (only_ic and none_jc,  # 4: i->c, j-c empty (111U)
-                  only_ci and none_jc,  # 5: c->i, j-c empty (111D)
-                  only_ic and only_jc,  # 9: i->c, j->c (120U)
-                  only_ci and only_cj)  # 10: c->i, c->j (120D)
+        motifs = (
+            only_ic and none_jc,  # 4: i->c, j-c empty (111U)
+            only_ci and none_jc,  # 5: c->i, j-c empty (111D)
+            only_ic and only_jc,  # 9: i->c, j->c (120U)
+            only_ci and only_cj,
+        )  # 10: c->i, c->j (120D)
         violation = (w[i, j] * w[j, i] - w[i, i] * w[j, j]) ** 2
         for k, present in enumerate(motifs):
             num[k] += present
@@ -318,11 +348,18 @@ def matrix_with_spectrum(seed=0):
     blocks = torch.zeros(6, 6, dtype=torch.float64)
     blocks[0, 0], blocks[1, 1] = -0.5, 0.3
     for k, (re, im) in ((2, (0.1, 1.2)), (4, (-0.7, 0.4))):
-        blocks[k:k + 2, k:k + 2] = torch.tensor([[re, im], [-im, re]], dtype=torch.float64)
-    P = torch.eye(6, dtype=torch.float64) + 0.3 * torch.randn(6, 6, generator=torch.Generator().manual_seed(seed),
-                                                               dtype=torch.float64)
-    return P @ blocks @ torch.linalg.inv(P), [-0.5, 0.3, complex(0.1, 1.2), complex(0.1, -1.2),
-                                              complex(-0.7, 0.4), complex(-0.7, -0.4)]
+        blocks[k : k + 2, k : k + 2] = torch.tensor([[re, im], [-im, re]], dtype=torch.float64)
+    P = torch.eye(6, dtype=torch.float64) + 0.3 * torch.randn(
+        6, 6, generator=torch.Generator().manual_seed(seed), dtype=torch.float64
+    )
+    return P @ blocks @ torch.linalg.inv(P), [
+        -0.5,
+        0.3,
+        complex(0.1, 1.2),
+        complex(0.1, -1.2),
+        complex(-0.7, 0.4),
+        complex(-0.7, -0.4),
+    ]
 
 
 @pytest.mark.parametrize("dt", [1.0, 0.5, 0.1])
@@ -419,6 +456,7 @@ def test_regularizer_optimizers():
 # ---------------------------------------------------------------------------------------------
 # The global mode (--crit-mode lyapunov): the differentiable exponent and its loss.
 
+
 def test_lyapunov_estimate_agrees_with_the_diagnostic():
     gen = torch.Generator().manual_seed(0)
     W = torch.randn(200, 200, generator=gen, dtype=torch.float64) * 0.5 / math.sqrt(200)
@@ -450,8 +488,9 @@ def test_lyapunov_estimate_gradcheck():
             h = h + 0.5 * torch.tanh(a)
             preacts.append(a)
         return cc.lyapunov_estimate(w, torch.stack(preacts), dt=0.5, vectors=vectors)
+
     for vectors in (1, 2):
-        assert torch.autograd.gradcheck(lambda w: exponent(w, vectors), (W,))
+        assert torch.autograd.gradcheck(lambda w: exponent(w, vectors), (W,))  # noqa: B023
 
 
 def core_trace(core, seed, T=30, burn=20, B=4):

@@ -27,9 +27,17 @@ def expected_parts(task, u):
 
 
 SIZES = {  # the v5 layouts: (obs dim, positions, velocities)
-    "HalfCheetah": (17, 8, 9), "Hopper": (11, 5, 6), "Walker2d": (17, 8, 9), "Swimmer": (8, 3, 5),
-    "Ant": (105, 13, 14), "Humanoid": (348, 22, 23), "InvertedPendulum": (4, 2, 2),
-    "InvertedDoublePendulum": (9, 5, 3), "Reacher": (10, 8, 2), "Pusher": (23, 16, 7)}
+    "HalfCheetah": (17, 8, 9),
+    "Hopper": (11, 5, 6),
+    "Walker2d": (17, 8, 9),
+    "Swimmer": (8, 3, 5),
+    "Ant": (105, 13, 14),
+    "Humanoid": (348, 22, 23),
+    "InvertedPendulum": (4, 2, 2),
+    "InvertedDoublePendulum": (9, 5, 3),
+    "Reacher": (10, 8, 2),
+    "Pusher": (23, 16, 7),
+}
 
 
 @pytest.mark.parametrize("task", MUJOCO_TASKS)

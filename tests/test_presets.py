@@ -11,8 +11,13 @@ import pytest
 import crit_core
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LEARNING_RATE = {"ppo": "learning_rate", "vpg": "learning_rate", "ddpg": "learning_rate",
-                 "td3": "learning_rate", "sac": "policy_lr"}
+LEARNING_RATE = {
+    "ppo": "learning_rate",
+    "vpg": "learning_rate",
+    "ddpg": "learning_rate",
+    "td3": "learning_rate",
+    "sac": "policy_lr",
+}
 
 
 def parse(algo, argv, monkeypatch):
@@ -36,6 +41,22 @@ def test_paper_preset(algo, monkeypatch):
     if algo in ("ddpg", "td3", "sac"):
         assert (args.tau, args.gamma, args.batch_size) == (0.005, 0.99, 64)
     plain = parse(algo, ["--crit"], monkeypatch)
-    assert (plain.self_weight, plain.input_init, plain.reg.crit_grad, plain.reg.reg_optimizer) == \
-        (-1.0, "fan_in", "values", "shared")
+    assert (plain.self_weight, plain.input_init, plain.reg.crit_grad, plain.reg.reg_optimizer) == (
+        -1.0,
+        "fan_in",
+        "values",
+        "shared",
+    )
     assert crit_core.PAPER_REG["reg_every"] == 1
+
+
+@pytest.mark.parametrize("algo", sorted(LEARNING_RATE))
+def test_sweep_variants_are_the_names_the_runs_give_themselves(algo, monkeypatch):
+    """Each sweep variant's flags make a run whose crit_core.variant_name (written to
+    config.json, read by the report) is that variant: one name from flags to figure."""
+    from cleancrit.sweep import VARIANT_FLAGS
+
+    for variant, flags in VARIANT_FLAGS.items():
+        args = parse(algo, flags, monkeypatch)
+        assert crit_core.variant_name(args.reg, args.init) == variant, (variant, flags)
+    assert crit_core.variant_name(crit_core.CritConfig(crit=True), "esn") == "motif+criticality+esn"

@@ -3,6 +3,7 @@
 import json
 import os
 
+import matplotlib.colors
 import numpy as np
 import pytest
 from torch.utils.tensorboard import SummaryWriter
@@ -13,8 +14,19 @@ from cleancrit.plots import plt
 T0 = 1000.0  # wall time of each run's first event; returns are logged at T0 + step / 10
 
 
-def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=True, config=None,
-              scatter=True, end=None, eval_returns=()):
+def write_run(
+    runs,
+    name,
+    returns,
+    p_first=0.0125,
+    p_last=0.1,
+    total=1000,
+    done=True,
+    config=None,
+    scatter=True,
+    end=None,
+    eval_returns=(),
+):
     """A run directory as the algorithms write it: events up to step `end` (default: total),
     config.json, done.json."""
     end = total if end is None else end
@@ -37,8 +49,16 @@ def write_run(runs, name, returns, p_first=0.0125, p_last=0.1, total=1000, done=
         w.add_figure("crit/motif_scatter_before", fig, 0)
         plt.close(fig)
     w.close()
-    cfg = {"algo": "ppo", "env_id": env, "exp_name": exp, "seed": int(seed), "total_timesteps": total,
-           "variant": exp.split("_", 1)[1], "init": "default", "hidden_size": 16} | (config or {})
+    cfg = {
+        "algo": "ppo",
+        "env_id": env,
+        "exp_name": exp,
+        "seed": int(seed),
+        "total_timesteps": total,
+        "variant": exp.split("_", 1)[1],
+        "init": "default",
+        "hidden_size": 16,
+    } | (config or {})
     with open(os.path.join(d, "config.json"), "w") as f:
         json.dump(cfg, f)
     if done:
@@ -95,13 +115,29 @@ def test_tables_from_known_values(known_runs, tmp_path):
     assert p4["first"]["mean"] == pytest.approx(0.0126) and p4["last"]["mean"] == pytest.approx(0.099)
 
     md = (out / "report.md").read_text()
-    assert "| ppo | Env-v0 | motif+criticality | 2 (2) | 1000 ± 0 (n=2) | 70.0 ± 14.1 (n=2) | +33.3% | 55.0 ± 7.1 (n=2) | +100.0% |" in md
-    assert "| ppo | Env-v0 | motif+criticality | 52.5 | 600 ± 141 (n=2) | 1000 (n=1/2) | 60.0 ± 14.1 (n=2) | 100.0 (n=1/2) |" in md
+    assert (
+        "| ppo | Env-v0 | motif+criticality | 2 (2) | 1000 ± 0 (n=2) | 70.0 ± 14.1 (n=2) | +33.3% | 55.0 ± 7.1 (n=2) | +100.0% |"  # noqa: E501
+        in md
+    )
+    assert (
+        "| ppo | Env-v0 | motif+criticality | 52.5 | 600 ± 141 (n=2) | 1000 (n=1/2) | 60.0 ± 14.1 (n=2) | 100.0 (n=1/2) |"  # noqa: E501
+        in md
+    )
     assert "0.0126 ± 0.0001 (n=2) -> 0.0990 ± 0.0014 (n=2)" in md
     assert "Nothing: every group has complete runs" in md
-    for png in ("learning_curves_ppo.png", "criticality_ppo_Env-v0.png", "aggregate_ppo.png",
-                "scatter_ppo_Env-v0_vanilla_seed1_before.png"):
-        assert (out / png).stat().st_size > 1000, png
+    for png in (
+        "learning_curves_ppo.png",
+        "criticality_ppo_Env-v0.png",
+        "aggregate_ppo.png",
+        "scatter_ppo_Env-v0_vanilla_seed1_before.png",
+    ):
+        img = plt.imread(out / png)[..., :3]
+        assert img.ndim == 3 and min(img.shape[:2]) > 200 and img.std() > 0.05, png  # a drawn figure
+    # both groups are drawn: matplotlib's first two line colours appear in the learning curves
+    curves = plt.imread(out / "learning_curves_ppo.png")[..., :3]
+    for colour in ("#1f77b4", "#ff7f0e"):
+        rgb = np.array(matplotlib.colors.to_rgb(colour))
+        assert (np.abs(curves - rgb).max(-1) < 0.02).sum() > 100, colour
     assert "ablation_ppo.png" not in md  # neither motif nor criticality alone: no Fig. 7
 
 
@@ -110,8 +146,13 @@ def test_eval_return_tag(tmp_path):
     runs, out = str(tmp_path / "runs"), tmp_path / "report"
     steps = (250, 500, 750, 1000)
     for seed, evals in ((1, (100, 400, 900, 1000)), (2, (100, 200, 500, 800))):
-        write_run(runs, f"Env-v0__td3_vanilla__{seed}__1", zip(steps, (5, 5, 5, 5)), config={"algo": "td3"},
-                  eval_returns=zip(steps, evals))
+        write_run(
+            runs,
+            f"Env-v0__td3_vanilla__{seed}__1",
+            zip(steps, (5, 5, 5, 5)),
+            config={"algo": "td3"},
+            eval_returns=zip(steps, evals),
+        )
     args = dict(runs_dir=runs, out=str(out), bootstrap_reps=50, window=1)
     assert report.main(report.Args(**args, return_tag="charts/eval_return")) == 0
     (group,) = json.loads((out / "report.json").read_text())["groups"]
@@ -161,18 +202,38 @@ def test_dose_response_table_and_baseline(tmp_path):
     reg = lambda lm, lc, **kw: {"reg": {"crit": True, "lambda_motif": lm, "lambda_crit": lc} | kw}  # noqa: E731
     for seed, rs in ((1, (10, 50, 90, 100, 100)), (2, (10, 30, 70, 100, 100))):
         write_run(runs, f"Env-v0__ppo_vanilla_dr__{seed}__1", zip(steps, rs), config={"variant": "vanilla"})
-        write_run(runs, f"Env-v0__ppo_vanilla_other__{seed}__1", zip(steps, (0, 0, 0, 0, 0)), config={"variant": "vanilla"})
-        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_d0.1__{seed}__1", zip(steps, (10, 40, 100, 100, 100)),
-                  config={"variant": "motif+criticality"} | reg(0.1, 0.1))
-        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_d1__{seed}__1", zip(steps, (5, 5, 5, 5, 10 * seed)),
-                  p_last=0.09, config={"variant": "motif+criticality"} | reg(1.0, 1.0))
-        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_sgd__{seed}__1", zip(steps, (5, 5, 5, 5, 5)),
-                  config={"variant": "motif+criticality"} | reg(1.0, 1.0, reg_optimizer="sgd", reg_sgd_lr=0.01))
-        write_run(runs, f"Env-v0__ppo_motif+criticality_dr_default__{seed}__1", zip(steps, (5, 5, 5, 5, 5)),
-                  config={"variant": "motif+criticality"} | reg(30.0, 10.0))
+        write_run(
+            runs, f"Env-v0__ppo_vanilla_other__{seed}__1", zip(steps, (0, 0, 0, 0, 0)), config={"variant": "vanilla"}
+        )
+        write_run(
+            runs,
+            f"Env-v0__ppo_motif+criticality_dr_d0.1__{seed}__1",
+            zip(steps, (10, 40, 100, 100, 100)),
+            config={"variant": "motif+criticality"} | reg(0.1, 0.1),
+        )
+        write_run(
+            runs,
+            f"Env-v0__ppo_motif+criticality_dr_d1__{seed}__1",
+            zip(steps, (5, 5, 5, 5, 10 * seed)),
+            p_last=0.09,
+            config={"variant": "motif+criticality"} | reg(1.0, 1.0),
+        )
+        write_run(
+            runs,
+            f"Env-v0__ppo_motif+criticality_dr_sgd__{seed}__1",
+            zip(steps, (5, 5, 5, 5, 5)),
+            config={"variant": "motif+criticality"} | reg(1.0, 1.0, reg_optimizer="sgd", reg_sgd_lr=0.01),
+        )
+        write_run(
+            runs,
+            f"Env-v0__ppo_motif+criticality_dr_default__{seed}__1",
+            zip(steps, (5, 5, 5, 5, 5)),
+            config={"variant": "motif+criticality"} | reg(30.0, 10.0),
+        )
     out = tmp_path / "report"
-    args = report.Args(runs_dir=runs, out=str(out), window=1, bootstrap_reps=50, baseline="ppo_vanilla_dr",
-                       dose_threshold=90.0)
+    args = report.Args(
+        runs_dir=runs, out=str(out), window=1, bootstrap_reps=50, baseline="ppo_vanilla_dr", dose_threshold=90.0
+    )
     assert report.main(args) == 0
     dose = json.loads((out / "report.json").read_text())["dose_response"]["ppo Env-v0"]
     assert dose["baseline"] == "ppo_vanilla_dr" and dose["threshold"] == 90.0

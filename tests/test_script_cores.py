@@ -45,5 +45,6 @@ def test_tanh_critic_core_settles(algo):
 def test_a_self_inhibited_tanh_core_rings():
     """The oracle for the test above: the same tanh core with w_ii = -1 never settles."""
     from crit_core import ResidualRNN
+
     torch.manual_seed(0)
     assert settle_gap(ResidualRNN(5, 32, cell="tanh", self_weight=-1.0)) > 0.1

@@ -7,7 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 
 spec = importlib.util.spec_from_file_location(
-    "summarize", pathlib.Path(__file__).parents[1] / "benchmarks" / "summarize.py")
+    "summarize", pathlib.Path(__file__).parents[1] / "benchmarks" / "summarize.py"
+)
 summarize = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(summarize)
 

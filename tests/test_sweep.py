@@ -9,10 +9,11 @@ import pytest
 from cleancrit import report, sweep
 
 # 2 seeds x 2 variants of a few hundred PPO steps with a tiny network (seconds each)
-TINY = ["--env-ids", "InvertedPendulum-v5", "--variants", "vanilla", "motif+criticality", "--seeds", "1-2",
-        "--total-timesteps", "512", "--threads-per-run", "1", "--workers", "2",
-        "--", "--num-envs", "2", "--num-steps", "64", "--hidden-size", "16", "--update-epochs", "1",
-        "--num-minibatches", "2", "--diag-every", "2"]
+TINY = (
+    "--env-ids InvertedPendulum-v5 --variants vanilla motif+criticality --seeds 1-2 "
+    "--total-timesteps 512 --threads-per-run 1 --workers 2 -- --num-envs 2 --num-steps 64 "
+    "--hidden-size 16 --update-epochs 1 --num-minibatches 2 --diag-every 2"
+).split()
 
 
 def finished_runs(runs_dir):
@@ -28,12 +29,15 @@ def test_seed_ranges():
             sweep.parse_seeds(bad)
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--algos", "a2c"], "unknown algorithm 'a2c'"),
-    (["--variants", "chaos"], "unknown variant 'chaos'"),
-    (["--seeds", "5-1"], "bad seed range"),
-    (["--workers", "0"], "--workers must be >= 1"),
-])
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--algos", "a2c"], "unknown algorithm 'a2c'"),
+        (["--variants", "chaos"], "unknown variant 'chaos'"),
+        (["--seeds", "5-1"], "bad seed range"),
+        (["--workers", "0"], "--workers must be >= 1"),
+    ],
+)
 def test_bad_input_is_one_line(flags, message, capsys, tmp_path):
     assert sweep.main(flags + ["--runs-dir", str(tmp_path / "runs"), "--dry-run"]) == 2
     err = capsys.readouterr().err
@@ -42,21 +46,52 @@ def test_bad_input_is_one_line(flags, message, capsys, tmp_path):
 
 def test_variant_flags_and_skipping(tmp_path, capsys):
     runs = tmp_path / "runs"
-    args = ["--runs-dir", str(runs), "--variants", "vanilla", "motif", "criticality", "motif+criticality", "esn",
-            "meanfield", "--seeds", "1", "--total-timesteps", "1000", "--threads-per-run", "1", "--dry-run",
-            "--", "--num-envs", "2"]
+    args = [
+        "--runs-dir",
+        str(runs),
+        "--variants",
+        "vanilla",
+        "motif",
+        "criticality",
+        "motif+criticality",
+        "esn",
+        "meanfield",
+        "--seeds",
+        "1",
+        "--total-timesteps",
+        "1000",
+        "--threads-per-run",
+        "1",
+        "--dry-run",
+        "--",
+        "--num-envs",
+        "2",
+    ]
     assert sweep.main(args) == 0
     commands = [line for line in capsys.readouterr().out.splitlines() if line.startswith("python")]
     common = "--env-id InvertedPendulum-v5 --seed 1 --exp-name ppo_{} --threads 1 --total-timesteps 1000"
-    expected = {"vanilla": "", "motif": " --crit --lambda-crit 0", "criticality": " --crit --lambda-motif 0",
-                "motif+criticality": " --crit", "esn": " --init esn", "meanfield": " --init meanfield"}
-    assert commands == [f"python algos/ppo_crit.py {common.format(v)}{flags} --num-envs 2"
-                        for v, flags in expected.items()]
+    expected = {
+        "vanilla": "",
+        "motif": " --crit --lambda-crit 0",
+        "criticality": " --crit --lambda-motif 0",
+        "motif+criticality": " --crit",
+        "esn": " --init esn",
+        "meanfield": " --init meanfield",
+    }
+    assert commands == [
+        f"python algos/ppo_crit.py {common.format(v)}{flags} --num-envs 2" for v, flags in expected.items()
+    ]
     # a finished run of the same length is skipped; one of another length is not
-    for name, total in (("InvertedPendulum-v5__ppo_vanilla__1__100", 1000), ("InvertedPendulum-v5__ppo_esn__1__100", 5)):
+    for name, total in (
+        ("InvertedPendulum-v5__ppo_vanilla__1__100", 1000),
+        ("InvertedPendulum-v5__ppo_esn__1__100", 5),
+    ):
         (runs / name).mkdir(parents=True)
-        (runs / name / "config.json").write_text(json.dumps(
-            {"env_id": "InvertedPendulum-v5", "exp_name": name.split("__")[1], "seed": 1, "total_timesteps": total}))
+        (runs / name / "config.json").write_text(
+            json.dumps(
+                {"env_id": "InvertedPendulum-v5", "exp_name": name.split("__")[1], "seed": 1, "total_timesteps": total}
+            )
+        )
         (runs / name / "done.json").write_text("{}")
     assert sweep.main(args) == 0
     out = capsys.readouterr().out
@@ -100,8 +135,26 @@ def fake_project(tmp_path, monkeypatch):
 
 
 def fake_sweep(runs, *extra, retries=1):
-    return sweep.main(["--runs-dir", str(runs), "--env-ids", "Env-v0", "--variants", "vanilla", "--seeds", "3",
-                       "--retries", str(retries), "--workers", "1", "--threads-per-run", "1", "--", *extra])
+    return sweep.main(
+        [
+            "--runs-dir",
+            str(runs),
+            "--env-ids",
+            "Env-v0",
+            "--variants",
+            "vanilla",
+            "--seeds",
+            "3",
+            "--retries",
+            str(retries),
+            "--workers",
+            "1",
+            "--threads-per-run",
+            "1",
+            "--",
+            *extra,
+        ]
+    )
 
 
 def test_failed_runs_are_retried_and_reported(fake_project, capsys):
@@ -117,7 +170,9 @@ def test_a_stopped_run_is_resumed(fake_project, capsys):
     assert fake_sweep(fake_project, "--stop") == 0
     (run,) = [p for p in fake_project.iterdir() if p.name.startswith("Env-v0__")]
     assert json.loads((run / "done.json").read_text())["resumed"] is True
-    assert f"--resume {run} --threads 1" in (fake_project / "sweep_logs" / "Env-v0__ppo_vanilla__3.stdout.log").read_text()
+    assert (
+        f"--resume {run} --threads 1" in (fake_project / "sweep_logs" / "Env-v0__ppo_vanilla__3.stdout.log").read_text()
+    )
     # an unfinished run with a checkpoint found at the start is resumed too, not restarted
     (run / "done.json").unlink()
     capsys.readouterr()
@@ -130,7 +185,8 @@ def test_tiny_local_sweep_then_report(tmp_path, capsys):
     assert sweep.main(["--runs-dir", str(runs)] + TINY) == 0
     done = finished_runs(runs)
     assert len(done) == 4 and {d.rsplit("__", 1)[0] for d in done} == {
-        f"InvertedPendulum-v5__ppo_{v}__{s}" for v in ("vanilla", "motif+criticality") for s in (1, 2)}
+        f"InvertedPendulum-v5__ppo_{v}__{s}" for v in ("vanilla", "motif+criticality") for s in (1, 2)
+    }
     capsys.readouterr()
     assert sweep.main(["--runs-dir", str(runs)] + TINY) == 0  # all complete: nothing runs again
     assert "4 already complete" in capsys.readouterr().out and finished_runs(runs) == done
@@ -139,7 +195,9 @@ def test_tiny_local_sweep_then_report(tmp_path, capsys):
     assert report.main(report.Args(runs_dir=str(runs), out=str(out), bootstrap_reps=100)) == 0
     numbers = json.loads((out / "report.json").read_text())
     assert [(g["variant"], len(g["seeds"]), g["finished"]) for g in numbers["groups"]] == [
-        ("vanilla", 2, 2), ("motif+criticality", 2, 2)]
+        ("vanilla", 2, 2),
+        ("motif+criticality", 2, 2),
+    ]
     assert numbers["groups"][1]["final_change_pct"] is not None
     assert (out / "learning_curves_ppo.png").is_file() and "Table 1" in (out / "report.md").read_text()
 
@@ -149,8 +207,10 @@ def test_ray_backend_local_instance(tmp_path, copy_back):
     pytest.importorskip("ray")
     runs = tmp_path / "runs"
     flags = TINY if not copy_back else TINY[:2] + ["--variants", "vanilla", "--seeds", "1"] + TINY[7:]  # one run
-    assert sweep.main(["--runs-dir", str(runs), "--backend", "ray"] + (["--ray-copy-back"] if copy_back else [])
-                      + flags) == 0
+    assert (
+        sweep.main(["--runs-dir", str(runs), "--backend", "ray"] + (["--ray-copy-back"] if copy_back else []) + flags)
+        == 0
+    )
     done = finished_runs(runs)
     assert len(done) == (1 if copy_back else 4)
     for d in done:

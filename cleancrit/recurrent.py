@@ -1,0 +1,81 @@
+"""Recurrent cores over sampled replay windows (DDPG, TD3, SAC): where the state is zeroed,
+which steps the losses trust, the unrolls, and the next states a TD target reads.
+
+A window [T, B] comes from cleancrit.replay.SequenceReplayBuffer. Its critics' cores start from
+zero at its first step (``core_starts``); the actor's from its stored state when the buffer
+keeps one (``actor_window``); the first ``burn_in`` steps only warm the state up (``loss_mask``).
+Every step stores its own next observation, so a TD target's next state is one more core step
+from that step's state (``next_states``), for all the window's steps in one batched step.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def core_starts(start: torch.Tensor) -> torch.Tensor:
+    """Where the cores zero their state in a window [T, B]: at episode starts, and at the
+    window's first step (states are recomputed from zero there)."""
+    starts = start.clone()
+    starts[0] = 1.0
+    return starts
+
+
+def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
+    """1 where a step's recomputed state is trustworthy: after the burn-in, or built from an
+    episode's true start inside the window. ``start``: the window's true episode starts [T, B]."""
+    T = start.shape[0]
+    after_burn_in = (torch.arange(T, device=start.device) >= burn_in).float()[:, None]
+    return torch.maximum(after_burn_in, (start.cumsum(0) > 0).float())
+
+
+def unroll(
+    core,
+    x: torch.Tensor,
+    starts: torch.Tensor,
+    memory: bool = True,
+    return_preact: bool = False,
+    h0: torch.Tensor | None = None,
+    return_trace: bool = False,
+):
+    """States [T, B, N] of a recurrent core over a window, from ``h0`` (default zero), zeroed at
+    ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence).
+    With ``return_preact`` or ``return_trace`` also the core's third output (ResidualRNN)."""
+    h0 = x.new_zeros(x.shape[1], core.hidden_size) if h0 is None else h0
+    out = core(
+        x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact, return_trace=return_trace
+    )
+    return (out[0], out[2]) if return_preact or return_trace else out[0]
+
+
+def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:
+    """The state after one more step from *every* state of a window at once: position t reads
+    ``x_next[t]`` (the step's next observation, the final one on a done) from ``states[t]``.
+    This gives every TD target's next state in one batched step."""
+    T, B, N = states.shape
+    h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
+    s, _ = core(x_next.reshape(1, T * B, -1), h)
+    return s.reshape(T, B, N)
+
+
+def next_states(
+    core,
+    x: torch.Tensor,
+    starts: torch.Tensor,
+    x_next: torch.Tensor,
+    memory: bool = True,
+    h0: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """The states a TD target reads [T, B, N]: unroll ``core`` over the window ``x`` (from
+    ``h0``, zeroed at ``starts``), then one more step from every state on its step's next
+    input ``x_next``."""
+    return step_from(core, unroll(core, x, starts, memory, h0=h0), x_next, memory)
+
+
+def actor_window(batch: dict, starts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """(starts, h0) for the actor cores' unrolls over a sampled window: from the actor's stored
+    state at the window's first step (zero there when it is an episode's first step) when the
+    batch carries states, else from zero with ``starts`` (core_starts) as every other core."""
+    if "actor_state" in batch:
+        return batch["start"], batch["actor_state"][0]
+    return starts, None
