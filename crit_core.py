@@ -120,8 +120,11 @@ class ResidualRNN(nn.Module):
         [T, B, N]; ``return_trace`` returns (pre-activations, the state each step started
         from) instead, what ``Regularizer.lyapunov_loss`` reads."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
-        W_T = self.weight_hh.T
         keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
+        if torch.is_grad_enabled() and not (return_preact or return_trace):
+            states = _Unroll.apply(drive, h, self.weight_hh, keep, self.dt, self.cell == "residual")
+            return states, states[-1]
+        W_T = self.weight_hh.T
         states, preacts, prevs = [], [], []
         for t in range(x.shape[0]):  # few ops per step: a sequential loop is overhead-bound
             if keep is not None:
@@ -137,6 +140,45 @@ class ResidualRNN(nn.Module):
         if return_trace:
             return out + ((torch.stack(preacts), torch.stack(prevs)),)
         return out + (torch.stack(preacts),) if return_preact else out
+
+
+class _Unroll(torch.autograd.Function):
+    """The core's loop as one autograd node: the same forward ops (same values), and a
+    hand-written backward through time that forms W's gradient as one [N, T B] x [T B, N]
+    product instead of T thin ones and skips autograd's per-op bookkeeping (the time is in
+    benchmarks/README.md, "Cost and speed"). Its gradients equal autograd's through the plain
+    loop up to float rounding (summation order; tests/test_crit_core.py). ResidualRNN.forward
+    uses it whenever gradients are needed and no pre-activations are asked for."""
+
+    @staticmethod
+    def forward(ctx, drive, h, W, keep, dt, residual):
+        W_T, prevs, gates, states = W.T, [], [], []
+        for t in range(drive.shape[0]):
+            if keep is not None:
+                h = h * keep[t]
+            prevs.append(h)
+            gate = torch.tanh(torch.addmm(drive[t], h, W_T))
+            h = torch.add(h, gate, alpha=dt) if residual else gate
+            gates.append(gate)
+            states.append(h)
+        ctx.save_for_backward(torch.stack(prevs), torch.stack(gates), W, keep)
+        ctx.dt, ctx.residual = dt, residual
+        return torch.stack(states)
+
+    @staticmethod
+    def backward(ctx, grad_states):
+        prevs, gates, W, keep = ctx.saved_tensors
+        # dL/da_t = dL/dh_t * dt (1 - tanh(a_t)^2) (dt = 1 for the tanh cell)
+        slope = (1.0 - gates**2) * (ctx.dt if ctx.residual else 1.0)
+        grad_pre, g = torch.empty_like(gates), torch.zeros_like(prevs[0])
+        for t in range(gates.shape[0] - 1, -1, -1):
+            g = g + grad_states[t]  # dL/dh_t: from the output and from step t + 1
+            grad_pre[t] = da = g * slope[t]
+            g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
+            if keep is not None:
+                g = g * keep[t]
+        grad_W = grad_pre.flatten(0, 1).T @ prevs.flatten(0, 1) if ctx.needs_input_grad[2] else None
+        return grad_pre, g, grad_W, None, None, None
 
 
 def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> torch.Tensor:
@@ -409,7 +451,7 @@ class Regularizer:
         self.active = cfg.crit and W.requires_grad and not self.lyapunov
         self.optimizer = None
         if self.active and cfg.reg_optimizer == "separate":
-            self.optimizer = torch.optim.Adam([W], lr=lr, eps=1e-5)
+            self.optimizer = torch.optim.Adam([W], lr=lr, eps=1e-5, foreach=True)
         elif self.active and cfg.reg_optimizer == "sgd":
             self.optimizer = torch.optim.SGD([W], lr=cfg.reg_sgd_lr)
         self.stats = None

@@ -556,3 +556,34 @@ def test_lyapunov_loss_gradient_is_the_one_step_one():
     (expected,) = torch.autograd.grad(expected_loss, W)
     torch.testing.assert_close(loss, expected_loss)
     torch.testing.assert_close(got, expected)
+
+
+@pytest.mark.parametrize("cell", ["residual", "tanh"])
+def test_unroll_backward_matches_autograd_through_the_loop(cell):
+    """ResidualRNN's hand-written backward through time against autograd through the plain
+    loop (the oracle: the loop's own ops, differentiated by torch), in float64 with resets,
+    a non-zero start state and gradients from every state; and a finite-difference gradcheck."""
+    torch.manual_seed(3)
+    core = cc.ResidualRNN(3, 12, dt=0.5, cell=cell, self_weight=-1.0 if cell == "residual" else None).double()
+    x, h0 = torch.randn(6, 4, 3, dtype=torch.float64), torch.randn(4, 12, dtype=torch.float64, requires_grad=True)
+    starts = torch.zeros(6, 4, dtype=torch.float64)
+    starts[3, 1] = starts[0, 2] = 1.0
+    weights = torch.randn(6, 4, 12, dtype=torch.float64)
+
+    def grads(use_loop):
+        core.zero_grad()
+        h0.grad = None
+        out = core(x, h0, starts, return_preact=use_loop)  # pre-activations asked: the plain loop
+        ((out[0] * weights).sum() + out[1].square().sum()).backward()
+        return [p.grad.clone() for p in core.parameters()] + [h0.grad.clone()]
+
+    for fused, loop in zip(grads(False), grads(True)):
+        assert torch.allclose(fused, loop, rtol=1e-12, atol=1e-12)
+    with torch.no_grad():  # the same forward values, bit for bit
+        assert torch.equal(core(x, h0, starts)[0], core(x, h0, starts, return_preact=True)[0])
+    keep = (1 - starts).unsqueeze(-1)
+    drive = torch.randn(6, 4, 12, dtype=torch.float64, requires_grad=True)
+    W = core.weight_hh.detach().clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(
+        lambda d, h, w: cc._Unroll.apply(d, h, w, keep, 0.5, cell == "residual"), (drive, h0, W)
+    )
