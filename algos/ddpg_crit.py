@@ -73,7 +73,10 @@ class Args:
     only --total-timesteps (a larger one extends the run), --checkpoint-every, --log-every,
     --diag-every, --threads, --cuda and --save-model may be given"""
     preset: str = "default"
-    """'default' or 'paper': the paper's settings (Section 5.1: lr 3e-5, batch 64, episode limit
+    """'default', 'cpu' or 'paper'. 'cpu': sizes for one CPU thread (actor core N = 64,
+    128-unit critic cores, 256-wide Q heads, windows of 4 + 8 steps, 32 per update, an update
+    every 2 env steps);
+    'paper': the paper's settings (Section 5.1: lr 3e-5, batch 64, episode limit
     10,000, Polyak 0.995, gamma 0.99, Gaussian action noise 0.1 as for its DDPG) and its core
     and regularizer (PyTorch's RNN init for W and U, no self-weight override, dt = 1, Eq. 18
     read literally, on every actor update); explicit flags still override it"""
@@ -159,18 +162,13 @@ class Args:
     """episodes per evaluation"""
 
 
-MAY_CHANGE_ON_RESUME = (
-    "total_timesteps",
-    "checkpoint_every",
-    "log_every",
-    "diag_every",
-    "threads",
-    "cuda",
-    "save_model",
-    "eval_every",
-    "eval_episodes",
+MAY_CHANGE_ON_RESUME = tuple(
+    "total_timesteps checkpoint_every log_every diag_every threads cuda save_model eval_every eval_episodes".split()
 )
 PRESETS = {
+    "cpu": dict(
+        hidden_size=64, critic_hidden_size=128, q_hidden_size=256, seq_len=8, burn_in=4, batch_size=32, train_every=2
+    ),
     "paper": dict(
         learning_rate=3e-5,
         batch_size=64,
@@ -180,7 +178,7 @@ PRESETS = {
         max_episode_steps=10_000,
         **crit_core.PAPER_CORE,
         reg=crit_core.CritConfig(**crit_core.PAPER_REG),
-    )
+    ),
 }
 
 
@@ -192,23 +190,10 @@ def parse_args() -> tuple[Args, dict | None]:
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    positive = (
-        "total_timesteps",
-        "learning_rate",
-        "num_envs",
-        "buffer_size",
-        "batch_size",
-        "seq_len",
-        "train_every",
-        "hidden_size",
-        "q_hidden_size",
-        "dt",
-        "log_every",
-        "diag_every",
-        "threads",
-        "critic_hidden_size",
-        "max_episode_steps",
-        "eval_episodes",
+    positive = tuple(
+        "total_timesteps learning_rate num_envs buffer_size batch_size seq_len train_every hidden_size "
+        "q_hidden_size dt log_every diag_every threads critic_hidden_size max_episode_steps "
+        "eval_episodes".split()
     )
     cli.check_run_args(args, positive, ("learning_rate",))
     if not 0.0 <= args.gamma <= 1.0:
@@ -367,8 +352,10 @@ def train(args: Args, resume: dict | None = None):
     actor = Actor(in_dim, act_space, args).to(device)
     qf1 = Critic(in_dim, act_dim, args).to(device)
     actor_target, qf1_target = (copy.deepcopy(m).requires_grad_(False) for m in (actor, qf1))
-    q_optimizer = torch.optim.Adam(qf1.parameters(), lr=args.learning_rate)
-    actor_optimizer = torch.optim.Adam([p for p in actor.parameters() if p.requires_grad], lr=args.learning_rate)
+    q_optimizer = torch.optim.Adam(qf1.parameters(), lr=args.learning_rate, foreach=True)
+    actor_optimizer = torch.optim.Adam(
+        [p for p in actor.parameters() if p.requires_grad], lr=args.learning_rate, foreach=True
+    )
     stored_states = args.actor_state == "stored"
     rb = SequenceReplayBuffer(
         args.buffer_size,

@@ -181,23 +181,10 @@ def parse_args() -> tuple[Args, dict | None]:
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    positive = (
-        "total_timesteps",
-        "learning_rate",
-        "num_envs",
-        "num_steps",
-        "seq_len",
-        "num_minibatches",
-        "update_epochs",
-        "hidden_size",
-        "dt",
-        "diag_every",
-        "threads",
-        "clip_coef",
-        "max_grad_norm",
-        "critic_hidden_size",
-        "max_episode_steps",
-        "target_kl",
+    positive = tuple(
+        "total_timesteps learning_rate num_envs num_steps seq_len num_minibatches update_epochs "
+        "hidden_size dt diag_every threads clip_coef max_grad_norm critic_hidden_size max_episode_steps "
+        "target_kl".split()
     )
     cli.check_run_args(args, positive, ("learning_rate",))
     for name in ("gamma", "gae_lambda"):
@@ -287,10 +274,12 @@ class Agent(nn.Module):
     def features(self, core, x, h, starts=None, with_trace=False):
         """Run one core over a sequence of encoded observations: (what the head reads, last
         state), and its trace (pre-activations, states each step started from) if asked."""
-        states, h, extra = core(x, h, starts, return_preact=not with_trace, return_trace=with_trace)
-        preact = extra[0] if with_trace else extra
-        feats = torch.tanh(preact) if self.readout == "update" else states
-        return (feats, h, extra) if with_trace else (feats, h)
+        update = self.readout == "update"  # the pre-activations only when the head reads them
+        out = core(x, h, starts, return_preact=update and not with_trace, return_trace=with_trace)
+        states, h = out[:2]
+        if update:
+            states = torch.tanh(out[2][0] if with_trace else out[2])
+        return (states, h, out[2]) if with_trace else (states, h)
 
     def run_cores(self, obs, h_a, h_c, starts, with_trace=False):
         """Encoder and both cores over a sequence: (actor features, critic features, last h_a,
@@ -400,7 +389,9 @@ def train(args: Args, resume: dict | None = None):
     )
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
-    optimizer = torch.optim.Adam([p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5)
+    optimizer = torch.optim.Adam(
+        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, foreach=True
+    )
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])

@@ -168,22 +168,9 @@ def parse_args() -> tuple[Args, dict | None]:
 
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
-    positive = (
-        "total_timesteps",
-        "learning_rate",
-        "vf_learning_rate",
-        "num_envs",
-        "num_steps",
-        "seq_len",
-        "num_minibatches",
-        "vf_epochs",
-        "hidden_size",
-        "dt",
-        "diag_every",
-        "threads",
-        "max_grad_norm",
-        "critic_hidden_size",
-        "max_episode_steps",
+    positive = tuple(
+        "total_timesteps learning_rate vf_learning_rate num_envs num_steps seq_len num_minibatches "
+        "vf_epochs hidden_size dt diag_every threads max_grad_norm critic_hidden_size max_episode_steps".split()
     )
     cli.check_run_args(args, positive, ("learning_rate", "vf_learning_rate"))
     for name in ("gamma", "gae_lambda"):
@@ -385,8 +372,8 @@ def train(args: Args, resume: dict | None = None):
     critic_modules = (agent.critic_core, agent.critic_head)
     vf_params = [p for m in critic_modules for p in m.parameters() if p.requires_grad]
     pi_params = [p for p in agent.parameters() if p.requires_grad and all(p is not q for q in vf_params)]
-    pi_optimizer = torch.optim.Adam(pi_params, lr=args.learning_rate, eps=1e-5)
-    vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5)
+    pi_optimizer = torch.optim.Adam(pi_params, lr=args.learning_rate, eps=1e-5, foreach=True)
+    vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5, foreach=True)
     optimizers = {"pi": pi_optimizer, "vf": vf_optimizer}
     # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)

@@ -22,17 +22,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-MUJOCO_TASKS = (
-    "HalfCheetah",
-    "Hopper",
-    "Walker2d",
-    "Swimmer",
-    "Ant",
-    "Humanoid",
-    "InvertedPendulum",
-    "InvertedDoublePendulum",
-    "Reacher",
-    "Pusher",
+MUJOCO_TASKS = tuple(
+    "HalfCheetah Hopper Walker2d Swimmer Ant Humanoid InvertedPendulum InvertedDoublePendulum Reacher Pusher".split()
 )
 # classic control: env id -> (position indices, velocity indices) of the observation
 CLASSIC_LAYOUTS = {

@@ -60,3 +60,12 @@ def test_sweep_variants_are_the_names_the_runs_give_themselves(algo, monkeypatch
         args = parse(algo, flags, monkeypatch)
         assert crit_core.variant_name(args.reg, args.init) == variant, (variant, flags)
     assert crit_core.variant_name(crit_core.CritConfig(crit=True), "esn") == "motif+criticality+esn"
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_cpu_preset(algo, monkeypatch):
+    args = parse(algo, ["--preset", "cpu", "--batch-size", "16"], monkeypatch)
+    assert (args.hidden_size, args.critic_hidden_size, args.q_hidden_size) == (64, 128, 256)
+    assert (args.seq_len, args.burn_in, args.batch_size) == (8, 4, 16)  # the flag beats the preset
+    assert args.train_every == (2 if algo == "ddpg" else 1)
+    assert parse(algo, [], monkeypatch).hidden_size == 512  # the defaults stay the GPU sizes
