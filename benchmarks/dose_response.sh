@@ -8,6 +8,7 @@
 #   bash benchmarks/dose_response.sh d0.1 1-3            # one group, seeds 1-3
 #   ENV_ID=cleancrit/CartPoleNoVel-v1 STEPS=200000 bash benchmarks/dose_response.sh lyapunov 1-5 \
 #       --update-epochs 4 --ent-coef 0.01                # another task (flags go to every run)
+#   EXP_TAG=_v2 bash benchmarks/dose_response.sh vanilla 1-3   # a second series (exp names end _v2)
 #   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__ppo_*_dr*" \
 #       --baseline ppo_vanilla_dr --out report/dose
 #
@@ -28,7 +29,7 @@ sweep() {  # sweep SEEDS VARIANT SUFFIX [flags to every run...]
   local seeds=$1 variant=$2 suffix=$3; shift 3
   python -m cleancrit.sweep --algos ppo --env-ids "$ENV_ID" --variants "$variant" \
     --seeds "$seeds" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
-    --exp-suffix "_dr${suffix:+_$suffix}" -- "$@"
+    --exp-suffix "_dr${suffix:+_$suffix}${EXP_TAG:-}" -- "$@"
 }
 
 group() {  # group NAME SEEDS [extra flags]
