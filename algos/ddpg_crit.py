@@ -195,9 +195,7 @@ def validate(args: Args) -> None:
         "q_hidden_size dt log_every diag_every threads critic_hidden_size max_episode_steps "
         "eval_episodes".split()
     )
-    cli.check_run_args(args, positive, ("learning_rate",))
-    if not 0.0 <= args.gamma <= 1.0:
-        raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
+    cli.check_run_args(args, positive, ("learning_rate",), unit_interval=("gamma",))
     for name in ("eval_every", "burn_in", "learning_starts", "exploration_noise"):
         if getattr(args, name) < 0:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
@@ -205,10 +203,6 @@ def validate(args: Args) -> None:
         raise ValueError(f"--tau must be in (0, 1], got {args.tau}")
     if args.buffer_size < args.num_envs * (args.burn_in + args.seq_len):
         raise ValueError(f"--buffer-size {args.buffer_size} cannot hold one window per env")
-    for name in ("flicker_p", "sensor_dropout_p"):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
-    crit_core.validate_config(args.reg)
 
 
 class Actor(nn.Module):

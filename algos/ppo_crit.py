@@ -186,10 +186,7 @@ def validate(args: Args) -> None:
         "hidden_size dt diag_every threads clip_coef max_grad_norm critic_hidden_size max_episode_steps "
         "target_kl".split()
     )
-    cli.check_run_args(args, positive, ("learning_rate",))
-    for name in ("gamma", "gae_lambda"):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            raise ValueError(f"--{name.replace('_', '-')} must be in [0, 1], got {getattr(args, name)}")
+    cli.check_run_args(args, positive, ("learning_rate",), unit_interval=("gamma", "gae_lambda"))
     if args.num_steps % args.seq_len:
         raise ValueError(f"--seq-len {args.seq_len} must divide --num-steps {args.num_steps}")
     num_seqs = args.num_envs * args.num_steps // args.seq_len
@@ -198,10 +195,6 @@ def validate(args: Args) -> None:
             f"--num-minibatches {args.num_minibatches} exceeds the {num_seqs} sequences "
             f"of length {args.seq_len} in a rollout"
         )
-    for name in ("flicker_p", "sensor_dropout_p"):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
-    crit_core.validate_config(args.reg)
 
 
 def layer_init(layer, std=np.sqrt(2), bias_const=0.0):

@@ -199,9 +199,7 @@ def validate(args: Args) -> None:
         "policy_frequency hidden_size q_hidden_size dt log_every diag_every threads critic_hidden_size "
         "max_episode_steps eval_episodes".split()
     )
-    cli.check_run_args(args, positive, ("policy_lr", "q_lr"))
-    if not 0.0 <= args.gamma <= 1.0:
-        raise ValueError(f"--gamma must be in [0, 1], got {args.gamma}")
+    cli.check_run_args(args, positive, ("policy_lr", "q_lr"), unit_interval=("gamma",))
     for name in ("eval_every", "burn_in", "learning_starts"):
         if getattr(args, name) < 0:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
@@ -209,10 +207,6 @@ def validate(args: Args) -> None:
         raise ValueError(f"--tau must be in (0, 1], got {args.tau}")
     if args.buffer_size < args.num_envs * (args.burn_in + args.seq_len):
         raise ValueError(f"--buffer-size {args.buffer_size} cannot hold one window per env")
-    for name in ("flicker_p", "sensor_dropout_p"):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
-    crit_core.validate_config(args.reg)
 
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0

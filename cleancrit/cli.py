@@ -15,6 +15,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+import crit_core
 from cleancrit.checkpoint import load_checkpoint
 
 
@@ -88,20 +89,31 @@ def check_learning_rates(args, *names: str) -> None:
             )
 
 
-def check_run_args(args, positive: Iterable[str], learning_rates: Iterable[str]) -> None:
+def check_run_args(
+    args, positive: Iterable[str], learning_rates: Iterable[str], unit_interval: Iterable[str] = ()
+) -> None:
     """The checks every algorithm script makes first, in this order, each a one-line ValueError:
     no NaN/inf float flag, Adam learning rates below 1, the ``positive`` flags > 0 (None means
-    unset and passes), at least 3 recurrent units (three-node motifs), --checkpoint-every >= 0."""
+    unset and passes), the ``unit_interval`` flags in [0, 1], the sensor-fault probabilities in
+    [0, 1], at least 3 recurrent units (three-node motifs), --checkpoint-every >= 0, and the
+    regularizer's settings (crit_core.validate_config)."""
     check_finite(args)  # NaN passes every comparison below
     check_learning_rates(args, *learning_rates)
     for name in positive:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {value}")
+    for name in unit_interval:
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} must be in [0, 1], got {getattr(args, name)}")
+    for name in ("flicker_p", "sensor_dropout_p"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise ValueError(f"--{name.replace('_', '-')} is a probability in [0, 1], got {getattr(args, name)}")
     if args.hidden_size < 3:
         raise ValueError(f"--hidden-size must be >= 3 (three-node motifs), got {args.hidden_size}")
     if args.checkpoint_every < 0:
         raise ValueError(f"--checkpoint-every must be >= 0 (0: only at the end), got {args.checkpoint_every}")
+    crit_core.validate_config(args.reg)
 
 
 def check_finite(args) -> None:
