@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Steps per second of every algorithm, in side-by-side pairs on the two cores (one thread each),
+# so that both runs of a pair see the same machine (this host's speed drifts over minutes):
+#   1. recurrent PPO (defaults, N = 512) | a feed-forward PPO (benchmarks/ppo_mlp_reference.py)
+#   2. PPO vanilla | PPO --crit-mode lyapunov (the global mode's cost)
+#   3. PPO --crit | VPG --crit
+#   4. VPG vanilla | DDPG --preset cpu
+#   5. TD3 --preset cpu | SAC --preset cpu      6. the same with --crit
+#   7. TD3 defaults | SAC defaults (N = 512; 200 updates after a 200-step warm-up)
+#   8. DDPG defaults | DDPG defaults --crit
+# Then the off-policy bound (benchmarks/offpolicy_bound.py) and a table of charts/SPS and, for
+# the off-policy runs, charts/SPS_learning (the rate while learning, without the warm-up).
+# Usage: bash benchmarks/throughput.sh [PPO/VPG steps, default 30720] [off-policy steps, default 10000]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+steps=${1:-30720}; off=${2:-10000}
+export OMP_NUM_THREADS=1 PYTHONPATH=$PWD  # this tree's code, wherever it is installed
+out=runs/throughput_$(date +%s); mkdir -p "$out"
+run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
+  local name=$1 script=$2; shift 2
+  (cd "$out" && python "$OLDPWD/$script" --threads 1 --no-save-model --checkpoint-every 0 --exp-name "$name" "$@" \
+     > "$name.log" 2>&1) || echo "$name failed: $out/$name.log" >&2
+}
+ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
+cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
+big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
+run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
+run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait
+run ppo_crit "${ppo[@]}" --crit & run vpg_crit "${vpg[@]}" --crit; wait
+run vpg_vanilla "${vpg[@]}" & run ddpg_cpu algos/ddpg_crit.py "${cpu[@]}"; wait
+run td3_cpu algos/td3_crit.py "${cpu[@]}" & run sac_cpu algos/sac_crit.py "${cpu[@]}"; wait
+run td3_cpu_crit algos/td3_crit.py "${cpu[@]}" --crit & run sac_cpu_crit algos/sac_crit.py "${cpu[@]}" --crit; wait
+run td3_default algos/td3_crit.py "${big[@]}" & run sac_default algos/sac_crit.py "${big[@]}"; wait
+run ddpg_default algos/ddpg_crit.py "${big[@]}" & run ddpg_default_crit algos/ddpg_crit.py "${big[@]}" --crit; wait
+python benchmarks/offpolicy_bound.py
+python - "$out" <<'PY'
+import glob, os, re, sys
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+print("\n| run | charts/SPS (last) | charts/SPS_learning (last) |\n|-|-|-|")
+for d in sorted(glob.glob(f"{sys.argv[1]}/runs/*")):
+    acc = EventAccumulator(d).Reload()
+    tags = acc.Tags()["scalars"]
+    last = lambda t: f"{acc.Scalars(t)[-1].value:.1f}" if t in tags else "-"
+    print(f"| {os.path.basename(d).split('__')[1]} | {last('charts/SPS')} | {last('charts/SPS_learning')} |")
+mlp = open(f"{sys.argv[1]}/ppo_mlp.log").read()
+sps = re.findall(r"SPS (\d+)", mlp)
+print(f"| ppo_mlp_reference | {sps[-1] if sps else 'failed'} | - |")
+PY
