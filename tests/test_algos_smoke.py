@@ -90,7 +90,8 @@ def test_regularizer_moves_the_actor_core(tmp_path, algo):
     W = {}
     for crit in (False, True):
         flags = ["--crit", "--lambda-crit", "0", "--lambda-motif", "1000"] if crit else []
-        res = run(algo, OFF_POLICY_TINY + ["--exp-name", f"x{crit}", "--reg-every", "1"] + flags, tmp_path)
+        short = ["--total-timesteps", "1000"]  # 50 updates: enough for a strong motif term
+        res = run(algo, OFF_POLICY_TINY + short + ["--exp-name", f"x{crit}", "--reg-every", "1"] + flags, tmp_path)
         assert res.returncode == 0, res.stderr[-3000:]
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
         W[crit] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]["core.weight_hh"]

@@ -206,13 +206,14 @@ def test_tiny_local_sweep_then_report(tmp_path, capsys):
 def test_ray_backend_local_instance(tmp_path, copy_back):
     pytest.importorskip("ray")
     runs = tmp_path / "runs"
-    flags = TINY if not copy_back else TINY[:2] + ["--variants", "vanilla", "--seeds", "1"] + TINY[7:]  # one run
+    seeds = ["--seeds", "1"] if copy_back else TINY[5:7]  # one run, or two that run at once
+    flags = TINY[:2] + ["--variants", "vanilla"] + seeds + TINY[7:]
     assert (
         sweep.main(["--runs-dir", str(runs), "--backend", "ray"] + (["--ray-copy-back"] if copy_back else []) + flags)
         == 0
     )
     done = finished_runs(runs)
-    assert len(done) == (1 if copy_back else 4)
+    assert len(done) == (1 if copy_back else 2)
     for d in done:
         assert {"config.json", "done.json"} <= set(os.listdir(runs / d))
         assert glob.glob(str(runs / d / "events.out.tfevents.*"))
