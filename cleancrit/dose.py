@@ -33,6 +33,10 @@ PANELS = (
 def dose_of(config: dict) -> tuple[str, float | None]:
     """(series name, dose) of a run's config; dose None when the lambdas differ."""
     reg = config.get("reg") or {}
+    if not reg.get("crit", True):
+        return "vanilla", 0.0  # the regularizer off: dose 0
+    if reg.get("crit_mode") == "lyapunov":  # the global mode: its own dial, not a motif dose
+        return f"lyapunov, target {reg.get('lyap_target', 0.0):g}, lambda_lyap {reg.get('lambda_lyap', 1.0):g}", None
     optimizer = reg.get("reg_optimizer", config.get("reg_optimizer", "shared"))
     series = f"{optimizer}, {reg.get('crit_grad', 'values')}"
     lm, lc = reg.get("lambda_motif"), reg.get("lambda_crit")
@@ -105,6 +109,8 @@ def dose_table(rows: list[dict], threshold: float) -> list[str]:
             else (
                 f"{r['dose']:g} ({r['series']})"
                 if r["dose"] is not None
+                else r["series"]
+                if r["series"].startswith("lyapunov")
                 else f"lambdas {r['lambda_motif']:g}, {r['lambda_crit']:g} ({r['series']})"
             )
         )

@@ -230,6 +230,12 @@ def test_dose_response_table_and_baseline(tmp_path):
             zip(steps, (5, 5, 5, 5, 5)),
             config={"variant": "motif+criticality"} | reg(30.0, 10.0),
         )
+        write_run(
+            runs,
+            f"Env-v0__ppo_lyapunov_dr_lyapunov-0.05__{seed}__1",
+            zip(steps, (10, 50, 90, 100, 100)),
+            config={"variant": "lyapunov"} | reg(30.0, 10.0, crit_mode="lyapunov", lyap_target=-0.05, lambda_lyap=1.0),
+        )
     out = tmp_path / "report"
     args = report.Args(
         runs_dir=runs, out=str(out), window=1, bootstrap_reps=50, baseline="ppo_vanilla_dr", dose_threshold=90.0
@@ -250,9 +256,12 @@ def test_dose_response_table_and_baseline(tmp_path):
     assert (sgd["dose"], sgd["series"]) == (pytest.approx(0.01), "sgd, values")
     assert rows["ppo_motif+criticality_dr_default"]["dose"] is None
     assert "ppo_vanilla_other" not in rows  # not the baseline, not regularized
+    lyap = rows["ppo_lyapunov_dr_lyapunov-0.05"]  # the global mode: labelled by its target, no motif dose
+    assert (lyap["dose"], lyap["series"]) == (None, "lyapunov, target -0.05, lambda_lyap 1")
     assert (out / "dose_ppo_Env-v0.png").stat().st_size > 10_000
     text = (out / "report.md").read_text()
     assert "baseline `ppo_vanilla_dr`, threshold 90" in text and "lambdas 30, 10 (shared, values)" in text
+    assert "| lyapunov, target -0.05, lambda_lyap 1 |" in text
     # without --baseline the variants have no unique vanilla group: no dose section, a note
     args.baseline = None
     assert report.main(args) == 0
