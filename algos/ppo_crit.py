@@ -120,8 +120,10 @@ class Args:
     # Recurrent core
     hidden_size: int = 512
     """N, the number of recurrent units of the actor's (regularized) core"""
-    critic_hidden_size: int | None = None
-    """units of the critic's core (None: same as hidden_size)"""
+    critic_hidden_size: int | None = 128
+    """units of the critic's core (None: same as hidden_size). The critic is not regularized or
+    studied; 128 units learned InvertedPendulum-v5 as 512 did, at a fraction of the update's cost
+    (benchmarks/README.md, "Cost and speed")"""
     critic_cell: Literal["residual", "tanh"] = "tanh"
     """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
     learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/)"""

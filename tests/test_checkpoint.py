@@ -25,7 +25,7 @@ from cleancrit.evaluate import main as evaluate_main
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "algos", "ppo_crit.py")
 TINY = (
-    "--total-timesteps 1024 --num-envs 2 --num-steps 64 --seq-len 16 --hidden-size 16 "
+    "--total-timesteps 1024 --num-envs 2 --num-steps 64 --seq-len 16 --hidden-size 16 --critic-hidden-size 16 "
     "--update-epochs 1 --num-minibatches 2 --diag-every 100"
 ).split()
 BATCH, TOTAL = 128, 1024

@@ -14,7 +14,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "algos", "ppo_crit.py")
 TINY = (
-    "--total-timesteps 2048 --num-envs 2 --num-steps 256 --seq-len 16 --hidden-size 64 "
+    "--total-timesteps 2048 --num-envs 2 --num-steps 256 --seq-len 16 --hidden-size 64 --critic-hidden-size 64 "
     "--num-minibatches 4 --update-epochs 2 --diag-every 2"
 ).split()
 

@@ -12,7 +12,7 @@ from cleancrit import report, sweep
 TINY = (
     "--env-ids InvertedPendulum-v5 --variants vanilla motif+criticality --seeds 1-2 "
     "--total-timesteps 512 --threads-per-run 1 --workers 2 -- --num-envs 2 --num-steps 64 "
-    "--hidden-size 16 --update-epochs 1 --num-minibatches 2 --diag-every 2"
+    "--hidden-size 16 --critic-hidden-size 16 --update-epochs 1 --num-minibatches 2 --diag-every 2"
 ).split()
 
 
