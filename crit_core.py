@@ -121,9 +121,10 @@ class ResidualRNN(nn.Module):
         from) instead, what ``Regularizer.lyapunov_loss`` reads."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
         keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
-        if torch.is_grad_enabled() and not (return_preact or return_trace):
-            states = _Unroll.apply(drive, h, self.weight_hh, keep, self.dt, self.cell == "residual")
-            return states, states[-1]
+        if torch.is_grad_enabled() and not return_preact:
+            out = _Unroll.apply(drive, h, self.weight_hh, keep, self.dt, self.cell == "residual", return_trace)
+            states = out[0] if return_trace else out
+            return (states, states[-1]) + ((out[1:],) if return_trace else ())
         W_T = self.weight_hh.T
         states, preacts, prevs = [], [], []
         for t in range(x.shape[0]):  # few ops per step: a sequential loop is overhead-bound
@@ -148,25 +149,35 @@ class _Unroll(torch.autograd.Function):
     product instead of T thin ones and skips autograd's per-op bookkeeping (the time is in
     benchmarks/README.md, "Cost and speed"). Its gradients equal autograd's through the plain
     loop up to float rounding (summation order; tests/test_crit_core.py). ResidualRNN.forward
-    uses it whenever gradients are needed and no pre-activations are asked for."""
+    uses it whenever gradients are needed and no pre-activations are asked for; with ``trace``
+    it also returns the trace (pre-activations, the state each step started from), without
+    gradient, as Regularizer.lyapunov_loss reads it."""
 
     @staticmethod
-    def forward(ctx, drive, h, W, keep, dt, residual):
-        W_T, prevs, gates, states = W.T, [], [], []
+    def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
+        W_T, prevs, gates, states, preacts = W.T, [], [], [], []
         for t in range(drive.shape[0]):
             if keep is not None:
                 h = h * keep[t]
             prevs.append(h)
-            gate = torch.tanh(torch.addmm(drive[t], h, W_T))
+            a = torch.addmm(drive[t], h, W_T)
+            gate = torch.tanh(a)
             h = torch.add(h, gate, alpha=dt) if residual else gate
             gates.append(gate)
             states.append(h)
-        ctx.save_for_backward(torch.stack(prevs), torch.stack(gates), W, keep)
+            if trace:
+                preacts.append(a)
+        prevs = torch.stack(prevs)
+        ctx.save_for_backward(prevs, torch.stack(gates), W, keep)
         ctx.dt, ctx.residual = dt, residual
-        return torch.stack(states)
+        if not trace:
+            return torch.stack(states)
+        preacts = torch.stack(preacts)
+        ctx.mark_non_differentiable(preacts, prevs)
+        return torch.stack(states), preacts, prevs
 
     @staticmethod
-    def backward(ctx, grad_states):
+    def backward(ctx, grad_states, *_trace_grads):
         prevs, gates, W, keep = ctx.saved_tensors
         # dL/da_t = dL/dh_t * dt (1 - tanh(a_t)^2) (dt = 1 for the tanh cell)
         slope = (1.0 - gates**2) * (ctx.dt if ctx.residual else 1.0)
@@ -178,7 +189,7 @@ class _Unroll(torch.autograd.Function):
             if keep is not None:
                 g = g * keep[t]
         grad_W = grad_pre.flatten(0, 1).T @ prevs.flatten(0, 1) if ctx.needs_input_grad[2] else None
-        return grad_pre, g, grad_W, None, None, None
+        return grad_pre, g, grad_W, None, None, None, None
 
 
 def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> torch.Tensor:

@@ -581,6 +581,9 @@ def test_unroll_backward_matches_autograd_through_the_loop(cell):
         assert torch.allclose(fused, loop, rtol=1e-12, atol=1e-12)
     with torch.no_grad():  # the same forward values, bit for bit
         assert torch.equal(core(x, h0, starts)[0], core(x, h0, starts, return_preact=True)[0])
+        loop_trace = core(x, h0, starts, return_trace=True)[2]  # no gradient: the plain loop
+    fused_trace = core(x, h0, starts, return_trace=True)[2]  # the Lyapunov mode's trace, fused
+    assert all(torch.equal(f, l) and not f.requires_grad for f, l in zip(fused_trace, loop_trace))
     keep = (1 - starts).unsqueeze(-1)
     drive = torch.randn(6, 4, 12, dtype=torch.float64, requires_grad=True)
     W = core.weight_hh.detach().clone().requires_grad_(True)
