@@ -118,7 +118,8 @@ class ResidualRNN(nn.Module):
         starts: [T, B] true where an episode begins at that step (state reset to zero before
         it). Returns (states [T, B, N], last state [B, N]) and, if asked, the pre-activations
         [T, B, N]; ``return_trace`` returns (pre-activations, the state each step started
-        from) instead, what ``Regularizer.lyapunov_loss`` reads."""
+        from) instead, what ``Regularizer.lyapunov_loss`` reads: without gradient, unless
+        ``return_preact`` is asked too (the plain loop, whose every output has one)."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
         keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
         if torch.is_grad_enabled() and not return_preact:

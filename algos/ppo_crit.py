@@ -270,7 +270,8 @@ class Agent(nn.Module):
         """Run one core over a sequence of encoded observations: (what the head reads, last
         state), and its trace (pre-activations, states each step started from) if asked."""
         update = self.readout == "update"  # the pre-activations only when the head reads them
-        out = core(x, h, starts, return_preact=update and not with_trace, return_trace=with_trace)
+        # (pre-activations with their gradient: the plain loop, not the fused one)
+        out = core(x, h, starts, return_preact=update, return_trace=with_trace)
         states, h = out[:2]
         if update:
             states = torch.tanh(out[2][0] if with_trace else out[2])

@@ -584,6 +584,8 @@ def test_unroll_backward_matches_autograd_through_the_loop(cell):
         loop_trace = core(x, h0, starts, return_trace=True)[2]  # no gradient: the plain loop
     fused_trace = core(x, h0, starts, return_trace=True)[2]  # the Lyapunov mode's trace, fused
     assert all(torch.equal(f, l) and not f.requires_grad for f, l in zip(fused_trace, loop_trace))
+    # pre-activations a head reads (PPO's --readout update) keep their gradient, trace or not
+    assert core(x, h0, starts, return_preact=True, return_trace=True)[2][0].requires_grad
     keep = (1 - starts).unsqueeze(-1)
     drive = torch.randn(6, 4, 12, dtype=torch.float64, requires_grad=True)
     W = core.weight_hh.detach().clone().requires_grad_(True)
