@@ -267,7 +267,7 @@ BAD = [
     ("vpg", ["--preset", "fast"], "unknown --preset 'fast' (choices: default, paper)"),
     ("vpg", ["--gae-lambda", "2"], "--gae-lambda must be in [0, 1]"),
     ("ddpg", ["--learning-rate", "-1e-3"], "--learning-rate must be > 0"),
-    ("ddpg", ["--preset", "fast"], "unknown --preset 'fast' (choices: default, paper)"),
+    ("ddpg", ["--preset", "fast"], "unknown --preset 'fast' (choices: default, cpu, paper)"),
     ("ddpg", ["--exploration-noise", "nan"], "--exploration-noise must be a finite number, got nan"),
     ("ddpg", ["--checkpoint-every", "-1"], "--checkpoint-every must be >= 0"),
     ("td3", ["--batch-size", "0"], "--batch-size must be > 0"),
