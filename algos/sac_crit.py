@@ -340,10 +340,7 @@ def train(args: Args, resume: dict | None = None):
     """Train a new run, or continue ``resume`` (a checkpoint from load_checkpoint) in its run
     directory ``args.resume`` up to ``args.total_timesteps``."""
     run = Run(args, "sac", resume, stop_unit="step")  # name, directory, counters: cleancrit/run.py
-    if resume and resume["global_step"] >= args.total_timesteps:
-        print(
-            f"{run.dir} is already at step {resume['global_step']} of {args.total_timesteps}; nothing to do", flush=True
-        )
+    if run.nothing_left(args.total_timesteps):
         return run.dir
 
     device = run.seed()

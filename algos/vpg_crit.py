@@ -340,12 +340,7 @@ def train(args: Args, resume: dict | None = None):
     run = Run(args, "vpg", resume)  # name, directory, counters: cleancrit/run.py
     batch_size = args.num_envs * args.num_steps
     num_updates = max(1, args.total_timesteps // batch_size)
-    if resume and resume["update"] >= num_updates:
-        print(
-            f"{run.dir} is already at step {resume['global_step']} (update {resume['update']} of "
-            f"{num_updates}); nothing to do",
-            flush=True,
-        )
+    if run.nothing_left(num_updates):
         return run.dir
 
     device = run.seed()

@@ -65,6 +65,19 @@ class Run:
         self.stop = StopFlag(stop_unit)
         self.writer, self.device = None, torch.device("cpu")
 
+    def nothing_left(self, end: int) -> bool:
+        """True, and says so, when a resumed run already reached ``end`` (in its stop unit:
+        updates for PPO and VPG, steps for the off-policy scripts)."""
+        if not self.resume:
+            return False
+        step = self.resume["global_step"]
+        at = self.resume["update"] if self.stop.unit == "update" else step
+        if at < end:
+            return False
+        where = f"step {step}" + (f" (update {at} of {end})" if self.stop.unit == "update" else f" of {end}")
+        print(f"{self.dir} is already at {where}; nothing to do", flush=True)
+        return True
+
     def seed(self) -> torch.device:
         """Seed Python, NumPy and torch with --seed, set the torch threads; the device to use."""
         args = self.args

@@ -310,3 +310,22 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
     os.remove(os.path.join(run_dir, "config.json"))
     with pytest.raises(SystemExit, match=r"^evaluate: error: .* no config.json \(not a run directory\?\)$"):
         evaluate_main([str(run_dir)])
+
+
+@pytest.mark.parametrize("unit, end, left", [("update", 5, False), ("update", 4, True), ("step", 800, True)])
+def test_resume_at_the_end_has_nothing_left(unit, end, left, capsys):
+    """A resumed run that already reached its end (updates for PPO/VPG, steps off-policy)
+    says so in one line; one that has not goes on; a new run always goes on."""
+    from types import SimpleNamespace
+
+    import crit_core
+    from cleancrit.run import Run
+
+    args = SimpleNamespace(reg=crit_core.CritConfig(), init="default", exp_name="", resume="runs/x", env_id="E", seed=1)
+    resume = {"run_name": "x", "global_step": 800, "update": 4, "recent_returns": [], "wall_time_s": 0.0}
+    assert Run(args, "ppo", resume, stop_unit=unit).nothing_left(end) is left
+    out = capsys.readouterr().out
+    assert ("nothing to do" in out) is left
+    if left and unit == "update":
+        assert "runs/x is already at step 800 (update 4 of 4); nothing to do" in out
+    assert Run(args, "ppo", None, stop_unit=unit).nothing_left(0) is False
