@@ -200,42 +200,20 @@ def test_dose_response_table_and_baseline(tmp_path):
     runs = str(tmp_path / "runs")
     steps = (100, 300, 500, 700, 1000)
     reg = lambda lm, lc, **kw: {"reg": {"crit": True, "lambda_motif": lm, "lambda_crit": lc} | kw}  # noqa: E731
-    for seed, rs in ((1, (10, 50, 90, 100, 100)), (2, (10, 30, 70, 100, 100))):
-        write_run(runs, f"Env-v0__ppo_vanilla_dr__{seed}__1", zip(steps, rs), config={"variant": "vanilla"})
-        write_run(
-            runs, f"Env-v0__ppo_vanilla_other__{seed}__1", zip(steps, (0, 0, 0, 0, 0)), config={"variant": "vanilla"}
-        )
-        write_run(
-            runs,
-            f"Env-v0__ppo_motif+criticality_dr_d0.1__{seed}__1",
-            zip(steps, (10, 40, 100, 100, 100)),
-            config={"variant": "motif+criticality"} | reg(0.1, 0.1),
-        )
-        write_run(
-            runs,
-            f"Env-v0__ppo_motif+criticality_dr_d1__{seed}__1",
-            zip(steps, (5, 5, 5, 5, 10 * seed)),
-            p_last=0.09,
-            config={"variant": "motif+criticality"} | reg(1.0, 1.0),
-        )
-        write_run(
-            runs,
-            f"Env-v0__ppo_motif+criticality_dr_sgd__{seed}__1",
-            zip(steps, (5, 5, 5, 5, 5)),
-            config={"variant": "motif+criticality"} | reg(1.0, 1.0, reg_optimizer="sgd", reg_sgd_lr=0.01),
-        )
-        write_run(
-            runs,
-            f"Env-v0__ppo_motif+criticality_dr_default__{seed}__1",
-            zip(steps, (5, 5, 5, 5, 5)),
-            config={"variant": "motif+criticality"} | reg(30.0, 10.0),
-        )
-        write_run(
-            runs,
-            f"Env-v0__ppo_lyapunov_dr_lyapunov-0.05__{seed}__1",
-            zip(steps, (10, 50, 90, 100, 100)),
-            config={"variant": "lyapunov"} | reg(30.0, 10.0, crit_mode="lyapunov", lyap_target=-0.05, lambda_lyap=1.0),
-        )
+    vanilla, mc = {1: (10, 50, 90, 100, 100), 2: (10, 30, 70, 100, 100)}, {"variant": "motif+criticality"}
+    lyap = {"variant": "lyapunov"} | reg(30.0, 10.0, crit_mode="lyapunov", lyap_target=-0.05, lambda_lyap=1.0)
+    groups = {  # exp name: (returns of seed s, config, other arguments to write_run)
+        "ppo_vanilla_dr": (lambda s: vanilla[s], {"variant": "vanilla"}, {}),
+        "ppo_vanilla_other": (lambda s: (0,) * 5, {"variant": "vanilla"}, {}),
+        "ppo_motif+criticality_dr_d0.1": (lambda s: (10, 40, 100, 100, 100), mc | reg(0.1, 0.1), {}),
+        "ppo_motif+criticality_dr_d1": (lambda s: (5, 5, 5, 5, 10 * s), mc | reg(1.0, 1.0), {"p_last": 0.09}),
+        "ppo_motif+criticality_dr_sgd": (lambda s: (5,) * 5, mc | reg(1, 1, reg_optimizer="sgd", reg_sgd_lr=0.01), {}),
+        "ppo_motif+criticality_dr_default": (lambda s: (5,) * 5, mc | reg(30.0, 10.0), {}),
+        "ppo_lyapunov_dr_lyapunov-0.05": (lambda s: vanilla[1], lyap, {}),
+    }
+    for seed in (1, 2):
+        for name, (returns, config, extra) in groups.items():
+            write_run(runs, f"Env-v0__{name}__{seed}__1", zip(steps, returns(seed)), config=config, **extra)
     out = tmp_path / "report"
     args = report.Args(
         runs_dir=runs, out=str(out), window=1, bootstrap_reps=50, baseline="ppo_vanilla_dr", dose_threshold=90.0
