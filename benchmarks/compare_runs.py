@@ -1,5 +1,5 @@
 """Are two runs the same? Compares every tensor of their model.pt and every TensorBoard scalar
-(losses, returns, crit/ diagnostics; the wall-clock rates charts/SPS* excepted) bit for bit.
+(losses, returns, crit/ diagnostics; the wall-clock charts/SPS* and charts/train_time_s excepted) bit for bit.
 
     python benchmarks/compare_runs.py runs/A runs/B     # exit 0 when identical, 1 otherwise
 
@@ -28,7 +28,7 @@ def scalars(run_dir: str) -> dict[str, list[tuple[int, float]]]:
     return {
         tag: [(e.step, e.value) for e in acc.Scalars(tag)]
         for tag in acc.Tags()["scalars"]
-        if not tag.startswith("charts/SPS")
+        if not tag.startswith(("charts/SPS", "charts/train_time"))
     }
 
 

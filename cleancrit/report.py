@@ -35,7 +35,9 @@ Definitions (also written into report.md):
   threshold          the lower of the two converged scores: min(mean final return of the
                      variant, mean final return of vanilla)
   steps / seconds to threshold   first step at which a run's return reaches the threshold, and
-                     the wall time from the run's first event to the event logged then
+                     the training time until then (charts/train_time_s, which leaves out the
+                     time between a stop and its resume; for runs without it, the wall time
+                     from the run's first event to the event logged then)
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ from cleancrit.sweep import VARIANT_FLAGS
 
 RETURN_TAG = "charts/episodic_return"
 EVAL_RETURN_TAG = "charts/eval_return"
+TRAIN_TIME_TAG = "charts/train_time_s"  # training seconds so far, over all sessions of a resumed run
 MOTIF_TAGS = ("crit/p4", "crit/p5", "crit/p9", "crit/p10")
 CRITICALITY_TAGS = {
     "crit/rho_I_plus_dtW": "rho(I + dt W) (Fig. 6)",
@@ -139,10 +142,30 @@ class Run:
     scalars: dict[str, Series]
     images: dict[str, bytes] = field(default_factory=dict)
     config: dict = field(default_factory=dict)
+    train_time_s: float | None = None  # done.json's training time over all sessions
 
     @property
     def name(self) -> str:
         return os.path.basename(self.path)
+
+    def seconds_at(self, step: float, wall_time: float) -> float:
+        """Training seconds up to ``step`` (an event at ``wall_time``): the logged training time
+        (charts/train_time_s, the sessions of a resumed run without the time between them) at
+        its first log at or after ``step``, else the wall time since the run's first event."""
+        train = self.scalars.get(TRAIN_TIME_TAG)
+        if train is None or not len(train.steps):
+            return float(wall_time - self.start_time)
+        i = min(int(np.searchsorted(train.steps, step)), len(train.steps) - 1)
+        return float(train.values[i])
+
+    def training_seconds(self) -> float:
+        """The run's training time: done.json's, else the last logged, else first to last event."""
+        if self.train_time_s is not None:
+            return self.train_time_s
+        train = self.scalars.get(TRAIN_TIME_TAG)
+        if train is not None and len(train.values):
+            return float(train.values[-1])
+        return max(float(s.wall_times.max()) for s in self.scalars.values() if len(s.wall_times)) - self.start_time
 
     @property
     def complete(self) -> bool:
@@ -241,6 +264,7 @@ def load_run(path: str) -> Run | None:
         scalars=scalars,
         images=images,
         config=config,
+        train_time_s=float(done["wall_time_s"]) if done and "wall_time_s" in done else None,
     )
 
 
@@ -333,7 +357,7 @@ def time_to_threshold(run: Run, threshold: float, window: int, tag: str = RETURN
     hits = np.flatnonzero(smoothed >= threshold)
     if not len(hits):
         return math.nan, math.nan
-    return float(series.steps[hits[0]]), float(series.wall_times[hits[0]] - run.start_time)
+    return float(series.steps[hits[0]]), run.seconds_at(series.steps[hits[0]], series.wall_times[hits[0]])
 
 
 def summary(values) -> dict:
@@ -453,10 +477,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 "first": summary([s.values[0] for s in series]),
                 "last": summary([s.values[-1] for s in series]),
             }
-        wall = [
-            max(float(s.wall_times.max()) for s in r.scalars.values() if len(s.wall_times)) - r.start_time
-            for r in g.runs
-        ]  # first to last event
+        wall = [r.training_seconds() for r in g.runs]
         rows.append(
             {
                 "algo": g.algo,
@@ -735,10 +756,11 @@ DEFINITIONS = """\
   is the paper's "convergence rate" improvement (Section 5.3).
 - **threshold** (Table 1): the lower of the two converged scores, min(mean final return of the
   variant, mean final return of vanilla). **Steps / seconds to threshold**: the first step at
-  which a run's return reaches the threshold, and the wall time from the run's first event
-  (the SummaryWriter's creation, just before training) to that point; runs that never reach it
-  are left out of the mean and counted in n. Wall times compare only runs on the same hardware
-  under the same load.
+  which a run's return reaches the threshold, and the training time to that point
+  (`charts/train_time_s`: a resumed run's sessions without the time between them; for runs
+  without that tag, the wall time from the run's first event); runs that never reach it are
+  left out of the mean and counted in n. **Training time** (the returns table): `done.json`'s,
+  the same measure. Times compare only runs on the same hardware under the same load.
 - **Curves**: the mean over seeds with a 95% t-interval band (mean ± t(0.975, n-1) x std/sqrt(n));
   a curve continues past a shorter run's end with the seeds that are left.
 - **Aggregates**: each run's score normalized per (algorithm, env) to (x - lowest) / (highest -
@@ -822,7 +844,7 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
     body += [
         "## Returns and change against vanilla",
         "",
-        f"| algo | env | variant | seeds (finished) | steps | final return | change | return at {pct:g}% | change | wall time (s) |",  # noqa: E501
+        f"| algo | env | variant | seeds (finished) | steps | final return | change | return at {pct:g}% | change | training time (s) |",  # noqa: E501
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in numbers["groups"]:

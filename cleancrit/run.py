@@ -159,6 +159,7 @@ class Run:
         episodes, the motif proportions and rho(I + dt W) of the latest diagnostics. The SPS."""
         sps = self.sps(global_step)
         self.writer.add_scalar("charts/SPS", sps, global_step)
+        self.writer.add_scalar("charts/train_time_s", self.wall_time(), global_step)  # resumes add up
         ret = f"{np.mean(self.recent_returns):8.1f}" if self.recent_returns else "     n/a"
         props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
         print(

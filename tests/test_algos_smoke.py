@@ -68,7 +68,7 @@ def test_smoke_tags_and_model(tmp_path, algo, crit):
     assert name.startswith(f"InvertedPendulum-v5__{algo}_{'motif+criticality' if crit else 'vanilla'}__1__")
     ea = EventAccumulator(run_dir, size_guidance={"images": 0})
     ea.Reload()
-    expected = {"charts/episodic_return", "charts/SPS"} | LOSS_TAGS[algo] | CRIT_TAGS
+    expected = {"charts/episodic_return", "charts/SPS", "charts/train_time_s"} | LOSS_TAGS[algo] | CRIT_TAGS
     if algo != "vpg":  # the final deterministic evaluation
         expected |= {"charts/eval_return", "charts/eval_length"}
     assert expected <= set(ea.Tags()["scalars"]), expected - set(ea.Tags()["scalars"])

@@ -73,6 +73,9 @@ def assert_finished_unbroken(run_dir):
     lr = [v for _, v in scalars(run_dir, "charts/learning_rate")]
     expected = [(1 - u / len(ALL_STEPS)) * 3e-4 for u in range(len(ALL_STEPS))]
     np.testing.assert_allclose(lr, expected, rtol=1e-5)
+    train_time = [v for _, v in scalars(run_dir, "charts/train_time_s")]  # the sessions add up
+    assert len(train_time) == len(ALL_STEPS) and np.all(np.diff(train_time) >= 0), train_time
+    assert 0 < train_time[-1] <= json.load(open(os.path.join(run_dir, "done.json")))["wall_time_s"]
 
 
 def resume(run_dir, cwd, *extra):

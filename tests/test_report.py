@@ -26,23 +26,28 @@ def write_run(
     scatter=True,
     end=None,
     eval_returns=(),
+    resumed_after=None,
 ):
     """A run directory as the algorithms write it: events up to step `end` (default: total),
-    config.json, done.json."""
+    config.json, done.json; ``resumed_after`` (a step): the run stopped there and was resumed
+    an hour later, and logs its training time (charts/train_time_s, the step / 10 s)."""
     end = total if end is None else end
+    wall = lambda step: T0 + step / 10 + (3600 if resumed_after is not None and step > resumed_after else 0)  # noqa: E731
     env, exp, seed, _ = name.split("__")
     d = os.path.join(runs, name)
     w = SummaryWriter(d)
     for m in (4, 5, 9, 10):
         w.add_scalar(f"crit/p{m}", p_first, 0, walltime=T0)
-        w.add_scalar(f"crit/p{m}", p_last, end, walltime=T0 + end / 10)
+        w.add_scalar(f"crit/p{m}", p_last, end, walltime=wall(end))
     for tag in report.CRITICALITY_TAGS:
         w.add_scalar(tag, 1.2, 0, walltime=T0)
-        w.add_scalar(tag, 1.0, end, walltime=T0 + end / 10)
+        w.add_scalar(tag, 1.0, end, walltime=wall(end))
     for step, r in returns:
-        w.add_scalar("charts/episodic_return", r, step, walltime=T0 + step / 10)
+        w.add_scalar("charts/episodic_return", r, step, walltime=wall(step))
+        if resumed_after is not None:
+            w.add_scalar("charts/train_time_s", step / 10, step, walltime=wall(step))
     for step, r in eval_returns:
-        w.add_scalar("charts/eval_return", r, step, walltime=T0 + step / 10)
+        w.add_scalar("charts/eval_return", r, step, walltime=wall(step))
     if scatter:
         fig, ax = plt.subplots()
         ax.plot([0, 1])
@@ -244,3 +249,20 @@ def test_dose_response_table_and_baseline(tmp_path):
     args.baseline = None
     assert report.main(args) == 0
     assert json.loads((out / "report.json").read_text())["dose_response"] == {}
+
+
+def test_a_resumed_runs_time_leaves_out_the_gap(tmp_path):
+    """Seconds to the threshold and the training time count a resumed run's sessions, not the
+    hour between them (charts/train_time_s and done.json); a run without the tag falls back
+    to its events' wall times."""
+    runs, out, steps = str(tmp_path / "runs"), tmp_path / "report", (100, 300, 500, 700, 1000)
+    write_run(runs, "Env-v0__ppo_vanilla__1__1", zip(steps, (10, 20, 30, 40, 50)))
+    write_run(runs, "Env-v0__ppo_motif__1__1", zip(steps, (10, 20, 30, 60, 60)), resumed_after=500)
+    assert report.main(report.Args(runs_dir=runs, out=str(out), window=1, bootstrap_reps=50)) == 0
+    numbers = json.loads((out / "report.json").read_text())
+    (c,) = numbers["comparisons"]
+    assert c["threshold"] == 50.0 and c["steps"]["mean"] == 700.0
+    assert c["seconds"]["mean"] == pytest.approx(70.0)  # not 70 + 3600
+    assert c["vanilla_steps"]["mean"] == 1000.0 and c["vanilla_seconds"]["mean"] == pytest.approx(100.0)
+    assert [g["wall_time_s"]["mean"] for g in numbers["groups"]] == [pytest.approx(100.0)] * 2  # done.json's
+    assert "training time (s)" in (out / "report.md").read_text()
