@@ -477,7 +477,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 "first": summary([s.values[0] for s in series]),
                 "last": summary([s.values[-1] for s in series]),
             }
-        wall = [r.training_seconds() for r in g.runs]
+        train_time = [r.training_seconds() for r in g.runs]
         rows.append(
             {
                 "algo": g.algo,
@@ -490,7 +490,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 "steps": summary([r.last_step for r in g.runs]),
                 "final_return": finals[id(g)],
                 "return_at_halfway": summary(half),
-                "wall_time_s": summary(wall),
+                "training_time_s": summary(train_time),
                 "motifs": motifs,
                 "_group": g,
             }
@@ -852,7 +852,7 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
             f"| {row['algo']} | {row['env_id']} | {row['label']} | {len(row['seeds'])} ({row['finished']}) | "
             f"{fmt(row['steps'], 0)} | {fmt(row['final_return'])} | {fmt_pct(row['final_change_pct'])} | "
             f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | {fmt_pct(row['halfway_change_pct'])} | "
-            f"{fmt(row['wall_time_s'], 0)} |"
+            f"{fmt(row['training_time_s'], 0)} |"
         )
     body += ["", "## Time and steps to the lower converged score (Table 1)", ""]
     if numbers["comparisons"]:

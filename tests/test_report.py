@@ -264,5 +264,5 @@ def test_a_resumed_runs_time_leaves_out_the_gap(tmp_path):
     assert c["threshold"] == 50.0 and c["steps"]["mean"] == 700.0
     assert c["seconds"]["mean"] == pytest.approx(70.0)  # not 70 + 3600
     assert c["vanilla_steps"]["mean"] == 1000.0 and c["vanilla_seconds"]["mean"] == pytest.approx(100.0)
-    assert [g["wall_time_s"]["mean"] for g in numbers["groups"]] == [pytest.approx(100.0)] * 2  # done.json's
+    assert [g["training_time_s"]["mean"] for g in numbers["groups"]] == [pytest.approx(100.0)] * 2  # done.json's
     assert "training time (s)" in (out / "report.md").read_text()
