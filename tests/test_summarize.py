@@ -32,3 +32,47 @@ def test_steps_to_is_the_first_full_window_at_the_threshold():
     rets = series([(100, 0.0), (200, 10.0), (300, 10.0), (400, 10.0)])
     assert summarize.steps_to(rets, 10.0, window=2) == 300  # (10 + 10) / 2 first at step 300
     assert summarize.steps_to(rets, 11.0, window=2) is None
+
+
+def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
+    """benchmarks/seed_intervals.py: a finished run on disk replaces its CSV row, an unfinished one
+    is left out, and the interval is mean +- t(0.975, n-1) s / sqrt(n) (t = 12.706 at n = 2)."""
+    import json
+
+    from torch.utils.tensorboard import SummaryWriter
+
+    spec = importlib.util.spec_from_file_location(
+        "seed_intervals", pathlib.Path(__file__).parents[1] / "benchmarks" / "seed_intervals.py"
+    )
+    seed_intervals = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(seed_intervals)
+    for seed, done in ((1, True), (3, False)):
+        run = tmp_path / f"Env__g__{seed}"
+        writer = SummaryWriter(str(run))
+        for i, value in enumerate([0.0, 10.0, 10.0, 20.0]):  # window 2: 10 first at step 300
+            writer.add_scalar("charts/episodic_return", value, (i + 1) * 100)
+        writer.close()
+        (run / "config.json").write_text(json.dumps({"exp_name": "g", "seed": seed}))
+        if done:
+            (run / "done.json").write_text("{}")
+    recorded = tmp_path / "recorded.csv"
+    header = (
+        "env_id,exp_name,seed,backward,steps_to_threshold,final,best,"
+        "lyapunov_last,lyapunov_half_mean,lyap_estimate_half_mean\n"
+    )
+    recorded.write_text(
+        header + "Env,g,1,autograd,999,1.0,1.0,0,,\nEnv,g,2,autograd,500,25.0,30.0,0,-0.5,\nOther,g,4,x,1,1,1,0,,\n"
+    )
+    seed_intervals.main(
+        seed_intervals.Args(
+            pattern=str(tmp_path / "Env__*"), threshold=10.0, window=2, recorded=str(recorded), env_id="Env"
+        )
+    )
+    row = capsys.readouterr().out.strip().splitlines()[-1]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[:3] == ["`g`", "1,2", "2 of 2"]
+    # steps: 300 (run, not the CSV's 999) and 500: mean 400, s = 141.42, half-width 12.706 * 100
+    assert cells[3] == "400 +- 1271"
+    # finals: (10 + 20) / 2 = 15 and 25: mean 20, s = 7.071, half-width 12.706 * 5 = 63.5
+    assert cells[4] == "20 +- 64"
+    assert cells[5] == "-0.500 (1 of 2)"
