@@ -628,10 +628,12 @@ def group_curve(g: Group, tag: str, grid: np.ndarray, window: int) -> np.ndarray
 
 
 def plot_curves(ax, groups: list[Group], tag: str, args: Args, band: bool = True) -> bool:
-    """Mean across seeds (and a 95% t-interval band); False when no group logged the tag."""
+    """Mean across seeds (and a 95% t-interval band); False when no group logged the tag. The
+    y-axis spans the seeds' own values: with two or three seeds the t-band reaches far outside
+    them (t = 12.7 at n = 2) and would flatten every curve."""
     top = max((r.last_step for g in groups for r in g.runs), default=0)
     grid = np.linspace(0, max(top, 1), args.grid)
-    drawn = False
+    drawn, lows, highs = False, [], []
     for g in groups:
         ys = group_curve(g, tag, grid, args.window)
         if not np.isfinite(ys).any():
@@ -640,7 +642,12 @@ def plot_curves(ax, groups: list[Group], tag: str, args: Args, band: bool = True
         (line,) = ax.plot(grid, mean, label=f"{g.label} (n={int(n.max())})")
         if band and (n > 1).any():
             ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+        lows.append(np.nanmin(ys))
+        highs.append(np.nanmax(ys))
         drawn = True
+    if drawn and max(highs) > min(lows):
+        margin = 0.05 * (max(highs) - min(lows))
+        ax.set_ylim(min(lows) - margin, max(highs) + margin)
     ax.set_xlabel("environment steps")
     ax.xaxis.set_major_formatter(EngFormatter())  # 150k, 1M: readable tick labels
     ax.grid(alpha=0.3)

@@ -266,3 +266,31 @@ def test_a_resumed_runs_time_leaves_out_the_gap(tmp_path):
     assert c["vanilla_steps"]["mean"] == 1000.0 and c["vanilla_seconds"]["mean"] == pytest.approx(100.0)
     assert [g["training_time_s"]["mean"] for g in numbers["groups"]] == [pytest.approx(100.0)] * 2  # done.json's
     assert "training time (s)" in (out / "report.md").read_text()
+
+
+def test_curves_span_the_seeds_values_not_the_t_band():
+    """Two seeds give a 95% t-band 12.7 standard errors wide; the axis keeps to the seeds'
+    values (5% margin), so the curves stay readable."""
+    steps = np.array([0.0, 100.0, 200.0])
+    runs = [
+        report.Run(
+            path=f"r{seed}",
+            algo="ppo",
+            env_id="E",
+            variant="vanilla",
+            exp_name="ppo_vanilla",
+            seed=seed,
+            total_timesteps=200,
+            finished=True,
+            last_step=200,
+            start_time=0.0,
+            scalars={"crit/rho_W": report.Series(steps, values, steps)},
+        )
+        for seed, values in ((1, np.array([1.0, 2.0, 3.0])), (2, np.array([1.0, 4.0, 5.0])))
+    ]
+    group = report.Group("ppo", "E", "vanilla", "ppo_vanilla", 200, runs)
+    fig, ax = plt.subplots()
+    assert report.plot_curves(ax, [group], "crit/rho_W", report.Args(runs_dir="unused", grid=5))
+    low, high = ax.get_ylim()
+    plt.close(fig)
+    assert low == pytest.approx(1.0 - 0.2) and high == pytest.approx(5.0 + 0.2)
