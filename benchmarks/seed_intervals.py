@@ -6,6 +6,7 @@ benchmarks/README.md, `benchmarks/recorded_seeds.csv`); a run on disk replaces i
     python benchmarks/seed_intervals.py --pattern "runs/InvertedPendulum-v5__ppo_*_dr*" --threshold 900
     python benchmarks/seed_intervals.py --pattern "runs/cleancrit-CartPoleNoVel*" --threshold 475 \
         --env-id cleancrit/CartPoleNoVel-v1
+    python benchmarks/seed_intervals.py --pattern "runs/InvertedPendulum-v5__*" --record  # keep new runs' numbers
 
 "steps to T" averages the seeds that reached T (the column says how many did); the interval is
 the mean +- t(0.975, n - 1) s / sqrt(n). Runs without done.json (unfinished) are left out; a
@@ -37,11 +38,14 @@ class Args:
     recorded: str = "benchmarks/recorded_seeds.csv"
     """CSV of seeds measured earlier (empty string: runs/ only)"""
     env_id: str = "InvertedPendulum-v5"
-    """the CSV rows to take (the env id as the scripts' --env-id spells it)"""
+    """the task: the CSV rows and runs to take (the env id as the scripts' --env-id spells it)"""
     include: str = "*"
     """glob on the experiment name: the groups to show"""
     per_seed: bool = False
     """also print one row per seed"""
+    record: bool = False
+    """append the finished runs on disk that the CSV lacks to it (run directories do not outlive
+    a machine; the CSV keeps their numbers beside benchmarks/README.md's tables)"""
 
 
 @dataclasses.dataclass
@@ -54,6 +58,7 @@ class Seed:
     lyap_half: float  # crit/lyapunov_max, second-half mean (nan: not known)
     estimate_half: float  # crit/lyap_estimate, second-half mean (nan: not logged)
     source: str
+    lyap_last: float = math.nan  # crit/lyapunov_max's last value
 
 
 def second_half_mean(acc: EventAccumulator, tag: str) -> float:
@@ -64,11 +69,11 @@ def second_half_mean(acc: EventAccumulator, tag: str) -> float:
     return float(values[steps >= steps.max() / 2].mean())
 
 
-def from_run(path: str, threshold: float, window: int) -> Seed | None:
+def from_run(path: str, env_id: str, threshold: float, window: int) -> Seed | None:
     with open(os.path.join(path, "config.json")) as f:
         config = json.load(f)
     acc = EventAccumulator(path).Reload()
-    if "charts/episodic_return" not in acc.Tags()["scalars"]:
+    if "charts/episodic_return" not in acc.Tags()["scalars"] or config["env_id"] != env_id:
         return None
     steps = np.array([e.step for e in acc.Scalars("charts/episodic_return")])
     returns = np.array([e.value for e in acc.Scalars("charts/episodic_return")])
@@ -85,6 +90,9 @@ def from_run(path: str, threshold: float, window: int) -> Seed | None:
         lyap_half=second_half_mean(acc, "crit/lyapunov_max"),
         estimate_half=second_half_mean(acc, "crit/lyap_estimate"),
         source="runs",
+        lyap_last=acc.Scalars("crit/lyapunov_max")[-1].value
+        if "crit/lyapunov_max" in acc.Tags()["scalars"]
+        else math.nan,
     )
 
 
@@ -103,10 +111,27 @@ def from_csv(path: str, env_id: str) -> list[Seed]:
                 number(row["lyapunov_half_mean"]),
                 number(row["lyap_estimate_half_mean"]),
                 "csv",
+                number(row["lyapunov_last"]),
             )
             for row in csv.DictReader(f)
             if row["env_id"] == env_id
         ]
+
+
+def record(path: str, env_id: str, seeds: list[Seed]) -> None:
+    """Append ``seeds`` to the CSV (the current code trains with the hand-written backward)."""
+
+    def cell(value: float, digits: int) -> str:
+        return "" if math.isnan(value) else f"{value:.{digits}f}"
+
+    with open(path, "a") as f:
+        for s in seeds:
+            steps = "" if math.isnan(s.steps_to) else f"{s.steps_to:.0f}"
+            f.write(
+                f"{env_id},{s.exp_name},{s.seed},handwritten,{steps},{s.final:.1f},{s.best:.1f},"
+                f"{cell(s.lyap_last, 3)},{cell(s.lyap_half, 3)},{cell(s.estimate_half, 3)}\n"
+            )
+        print(f"recorded {len(seeds)} runs in {path}")
 
 
 def interval(values: list[float]) -> str:
@@ -133,11 +158,16 @@ def main(args: Args) -> None:
     seeds = {}
     if args.recorded:
         seeds = {(s.exp_name, s.seed): s for s in from_csv(args.recorded, args.env_id)}
+    new = []
     for path in sorted(glob.glob(args.pattern)):
         if not os.path.exists(os.path.join(path, "done.json")):  # unfinished (or still running)
             continue
-        if s := from_run(path, args.threshold, args.window):
+        if s := from_run(path, args.env_id, args.threshold, args.window):
+            if (s.exp_name, s.seed) not in seeds:
+                new.append(s)
             seeds[(s.exp_name, s.seed)] = s
+    if args.record and new:
+        record(args.recorded, args.env_id, new)
     groups: dict[str, list[Seed]] = {}
     for s in sorted(seeds.values(), key=lambda s: (s.exp_name, s.seed)):
         if fnmatch.fnmatch(s.exp_name, args.include):

@@ -36,7 +36,8 @@ def test_steps_to_is_the_first_full_window_at_the_threshold():
 
 def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
     """benchmarks/seed_intervals.py: a finished run on disk replaces its CSV row, an unfinished one
-    is left out, and the interval is mean +- t(0.975, n-1) s / sqrt(n) (t = 12.706 at n = 2)."""
+    and another task's are left out, the interval is mean +- t(0.975, n-1) s / sqrt(n)
+    (t = 12.706 at n = 2), and --record appends what the CSV lacks."""
     import json
 
     from torch.utils.tensorboard import SummaryWriter
@@ -46,13 +47,13 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
     )
     seed_intervals = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(seed_intervals)
-    for seed, done in ((1, True), (3, False)):
+    for seed, done, env in ((1, True, "Env"), (3, False, "Env"), (4, True, "Other")):
         run = tmp_path / f"Env__g__{seed}"
         writer = SummaryWriter(str(run))
         for i, value in enumerate([0.0, 10.0, 10.0, 20.0]):  # window 2: 10 first at step 300
             writer.add_scalar("charts/episodic_return", value, (i + 1) * 100)
         writer.close()
-        (run / "config.json").write_text(json.dumps({"exp_name": "g", "seed": seed}))
+        (run / "config.json").write_text(json.dumps({"env_id": env, "exp_name": "g", "seed": seed}))
         if done:
             (run / "done.json").write_text("{}")
     recorded = tmp_path / "recorded.csv"
@@ -76,3 +77,12 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
     # finals: (10 + 20) / 2 = 15 and 25: mean 20, s = 7.071, half-width 12.706 * 5 = 63.5
     assert cells[4] == "20 +- 64"
     assert cells[5] == "-0.500 (1 of 2)"
+    # --record appends the finished runs of the task that the CSV lacks
+    empty = tmp_path / "empty.csv"
+    empty.write_text(header)
+    seed_intervals.main(
+        seed_intervals.Args(
+            pattern=str(tmp_path / "Env__*"), threshold=10.0, window=2, recorded=str(empty), env_id="Env", record=True
+        )
+    )
+    assert empty.read_text() == header + "Env,g,1,handwritten,300,15.0,15.0,,,\n"
