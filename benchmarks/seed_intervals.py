@@ -118,6 +118,12 @@ def from_csv(path: str, env_id: str) -> list[Seed]:
         ]
 
 
+def cpu_name() -> str:
+    """This machine's CPU model (runs on another CPU follow another trajectory: other kernels)."""
+    with open("/proc/cpuinfo") as f:
+        return next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "unknown")
+
+
 def record(path: str, env_id: str, seeds: list[Seed]) -> None:
     """Append ``seeds`` to the CSV (the current code trains with the hand-written backward)."""
 
@@ -129,7 +135,7 @@ def record(path: str, env_id: str, seeds: list[Seed]) -> None:
             steps = "" if math.isnan(s.steps_to) else f"{s.steps_to:.0f}"
             f.write(
                 f"{env_id},{s.exp_name},{s.seed},handwritten,{steps},{s.final:.1f},{s.best:.1f},"
-                f"{cell(s.lyap_last, 3)},{cell(s.lyap_half, 3)},{cell(s.estimate_half, 3)}\n"
+                f"{cell(s.lyap_last, 3)},{cell(s.lyap_half, 3)},{cell(s.estimate_half, 3)},{cpu_name()}\n"
             )
         print(f"recorded {len(seeds)} runs in {path}")
 

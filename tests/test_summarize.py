@@ -59,10 +59,11 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
     recorded = tmp_path / "recorded.csv"
     header = (
         "env_id,exp_name,seed,backward,steps_to_threshold,final,best,"
-        "lyapunov_last,lyapunov_half_mean,lyap_estimate_half_mean\n"
+        "lyapunov_last,lyapunov_half_mean,lyap_estimate_half_mean,cpu\n"
     )
     recorded.write_text(
-        header + "Env,g,1,autograd,999,1.0,1.0,0,,\nEnv,g,2,autograd,500,25.0,30.0,0,-0.5,\nOther,g,4,x,1,1,1,0,,\n"
+        header
+        + "Env,g,1,autograd,999,1.0,1.0,0,,,c\nEnv,g,2,autograd,500,25.0,30.0,0,-0.5,,c\nOther,g,4,x,1,1,1,0,,,c\n"
     )
     seed_intervals.main(
         seed_intervals.Args(
@@ -85,4 +86,4 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
             pattern=str(tmp_path / "Env__*"), threshold=10.0, window=2, recorded=str(empty), env_id="Env", record=True
         )
     )
-    assert empty.read_text() == header + "Env,g,1,handwritten,300,15.0,15.0,,,\n"
+    assert empty.read_text() == header + f"Env,g,1,handwritten,300,15.0,15.0,,,,{seed_intervals.cpu_name()}\n"
