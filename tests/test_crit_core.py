@@ -504,9 +504,11 @@ def core_trace(core, seed, T=30, burn=20, B=4):
 
 @pytest.mark.parametrize("gain,start", [(0.6, -0.5), (3.5, 0.3)])
 def test_lyapunov_loss_moves_the_exponent_to_the_edge(gain, start):
-    """200 Adam steps of the Lyapunov loss alone take a random tanh core (N = 48) from an
+    """350 Adam steps of the Lyapunov loss alone take a random tanh core (N = 48) from an
     exponent near `start` to within 0.05 of the target 0, measured by the diagnostic on a long
-    trajectory of its own."""
+    trajectory of its own. Each step's estimate reads 16 short windows, so at a constant step
+    size the exponent keeps wandering by about 0.1 around the target (where it stood after 200
+    steps depended on the CPU's float rounding); the last 100 steps are 10x smaller."""
     torch.manual_seed(0)
     core = cc.ResidualRNN(1, 48, cell="tanh").double()
     with torch.no_grad():
@@ -517,9 +519,11 @@ def test_lyapunov_loss_moves_the_exponent_to_the_edge(gain, start):
     reg = cc.Regularizer(core.W, cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=1), lr=0.0, cell="tanh")
     assert reg.optimizer is None and reg.lyapunov_loss(core_trace(core, 0), 0).item() > 0.0
     opt = torch.optim.Adam([core.W], lr=1e-2)
-    for step in range(200):
+    for step in range(350):
+        if step == 250:
+            opt.param_groups[0]["lr"] = 1e-3
         opt.zero_grad()
-        reg.lyapunov_loss(core_trace(core, step), step).backward()
+        reg.lyapunov_loss(core_trace(core, step, B=16), step).backward()
         opt.step()
     assert abs(measure()) < 0.05
     assert set(reg.stats) == {"lyap_estimate", "lyap_loss"}
