@@ -20,6 +20,7 @@ import glob
 import json
 import math
 import os
+import platform
 
 import numpy as np
 import tyro
@@ -120,8 +121,11 @@ def from_csv(path: str, env_id: str) -> list[Seed]:
 
 def cpu_name() -> str:
     """This machine's CPU model (runs on another CPU follow another trajectory: other kernels)."""
-    with open("/proc/cpuinfo") as f:
-        return next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "unknown")
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), "unknown")
+    except OSError:  # not Linux
+        return platform.processor() or "unknown"
 
 
 def record(path: str, env_id: str, seeds: list[Seed]) -> None:
