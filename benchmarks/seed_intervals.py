@@ -21,11 +21,15 @@ import json
 import math
 import os
 import platform
+import sys
 
 import numpy as np
 import tyro
 from scipy import stats
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from summarize import steps_to  # noqa: E402  (the score rule of the other tables)
 
 
 @dataclasses.dataclass
@@ -76,18 +80,16 @@ def from_run(path: str, env_id: str, threshold: float, window: int) -> Seed | No
     acc = EventAccumulator(path).Reload()
     if "charts/episodic_return" not in acc.Tags()["scalars"] or config["env_id"] != env_id:
         return None
-    steps = np.array([e.step for e in acc.Scalars("charts/episodic_return")])
-    returns = np.array([e.value for e in acc.Scalars("charts/episodic_return")])
-    rolling = np.array([returns[max(0, i + 1 - window) : i + 1].mean() for i in range(len(returns))])
-    best = float(rolling.max())  # as benchmarks/summarize.py: the first windows may be shorter
-    rolling[: min(window, len(returns)) - 1] = -np.inf  # but a mean over fewer episodes is no score
-    hits = np.flatnonzero(rolling >= threshold)
+    events = acc.Scalars("charts/episodic_return")
+    returns = np.array([e.value for e in events])
+    best = max(returns[max(0, i + 1 - window) : i + 1].mean() for i in range(len(returns)))  # as summarize.py
+    hit = steps_to(events, threshold, window)
     return Seed(
         exp_name=config["exp_name"],
         seed=int(config["seed"]),
-        steps_to=float(steps[hits[0]]) if len(hits) else math.nan,
+        steps_to=float(hit) if hit is not None else math.nan,
         final=float(returns[-window:].mean()),
-        best=best,
+        best=float(best),
         lyap_half=second_half_mean(acc, "crit/lyapunov_max"),
         estimate_half=second_half_mean(acc, "crit/lyap_estimate"),
         source="runs",
