@@ -488,11 +488,15 @@ class Regularizer:
             self.optimizer.step()
             self.W.grad = None
 
-    def lyapunov_loss(self, trace: tuple[torch.Tensor, torch.Tensor], n: int) -> torch.Tensor | None:
+    def lyapunov_loss(
+        self, trace: tuple[torch.Tensor, torch.Tensor], n: int, start: torch.Tensor | None = None, burn_in: int = 0
+    ) -> torch.Tensor | None:
         """reg_every * lambda_lyap * (lambda_max - lyap_target)^2 on the grid, else None.
 
         ``trace`` = (pre-activations, the state each step started from), [T, B, N] each, from
-        ``ResidualRNN.forward(..., return_trace=True)``. The estimate keeps the pre-activations'
+        ``ResidualRNN.forward(..., return_trace=True)``; ``start`` and ``burn_in`` as in
+        ``lyapunov_estimate`` (windows cut from a rollout start from its ``tangent_vectors``,
+        replayed windows turn the vector during their state burn-in). The estimate keeps the pre-activations'
         dependence on W for one step only (a_t = W h_{t-1} + ..., h_{t-1} held fixed): through
         the whole window the gradient of a chaotic trajectory is dominated by its sensitivity to
         initial conditions and does not lower the exponent (docs/METHOD.md §7)."""
@@ -501,7 +505,7 @@ class Regularizer:
         preact, prev = trace
         Wh = prev.detach() @ self.W.T
         local = preact.detach() + Wh - Wh.detach()  # preact's values, W h_{t-1}'s gradient
-        lam = lyapunov_estimate(self.W, local, self.dt, self.cell, self.cfg.lyap_vectors)
+        lam = lyapunov_estimate(self.W, local, self.dt, self.cell, self.cfg.lyap_vectors, burn_in, start)
         loss = self.cfg.reg_every * self.cfg.lambda_lyap * (lam - self.cfg.lyap_target) ** 2
         self.stats = {"lyap_estimate": lam.detach(), "lyap_loss": (loss / self.cfg.reg_every).detach()}
         return loss
@@ -526,7 +530,13 @@ def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
 
 
 def lyapunov_estimate(
-    W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual", vectors: int = 1
+    W: torch.Tensor,
+    preact: torch.Tensor,
+    dt: float = 1.0,
+    cell: str = "residual",
+    vectors: int = 1,
+    burn_in: int = 0,
+    start: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The largest Lyapunov exponent along recorded trajectories, differentiable (Benettin).
 
@@ -536,26 +546,69 @@ def lyapunov_estimate(
     renormalised every step (one vector: by its norm; several: by a QR decomposition, whose
     first diagonal entry is the leading growth). Returns the mean log growth per step of the
     leading direction, averaged over B. The gradient flows into W and, through the gates, into
-    whatever made the pre-activations. Over a short window the vector has not yet aligned with
-    the most expanding direction, so the estimate lies below the long-run exponent."""
+    whatever made the pre-activations. From a random start the vector needs steps to align
+    with the most expanding direction, so over a short window the estimate misses the
+    long-run exponent (on trained cores it reads lower); two remedies: ``start`` [B, N, vectors], orthonormal vectors already
+    aligned (``tangent_vectors`` carries them along the rollout the window was cut from), and
+    ``burn_in``, the first steps only turning the vectors (no gradient, not counted)."""
     gate = 1.0 - torch.tanh(preact) ** 2  # [T, B, N]
     T, B, N = gate.shape
-    start = torch.randn(B, N, vectors, dtype=W.dtype, generator=torch.Generator().manual_seed(0)).to(W.device)
-    v = torch.linalg.qr(start)[0] if vectors > 1 else start / start.norm(dim=1, keepdim=True)
+    v = _random_tangents(B, N, vectors, W) if start is None else start.to(W.dtype)
+    if not 0 <= burn_in < T:
+        raise ValueError(f"burn_in {burn_in} must lie in [0, {T}) for a window of {T} steps")
     log_growth = W.new_zeros(B)
     for t in range(T):
-        # W v for every trajectory as one [B k, N] x [N, N] product (a broadcast W @ v is a
-        # batched product with W copied per trajectory, about 16x slower on a CPU)
-        Jv = gate[t].unsqueeze(-1) * (v.transpose(1, 2) @ W.T).transpose(1, 2)  # [B, N, k]
-        Jv = v + dt * Jv if cell == "residual" else Jv
-        if vectors > 1:
-            v, R = torch.linalg.qr(Jv)
-            growth = R[:, 0, 0].abs()
-        else:
-            growth = Jv.norm(dim=1)[:, 0]
-            v = Jv / growth.clamp_min(1e-30)[:, None, None]
-        log_growth = log_growth + growth.clamp_min(1e-30).log()
-    return (log_growth / T).mean()
+        if t == burn_in:
+            v = v.detach()
+        with torch.set_grad_enabled(t >= burn_in and torch.is_grad_enabled()):
+            v, growth = _tangent_step(W, gate[t], v, dt, cell, vectors)
+        if t >= burn_in:
+            log_growth = log_growth + growth.clamp_min(1e-30).log()
+    return (log_growth / (T - burn_in)).mean()
+
+
+@torch.no_grad()
+def tangent_vectors(
+    W: torch.Tensor,
+    preact: torch.Tensor,
+    every: int,
+    dt: float = 1.0,
+    cell: str = "residual",
+    vectors: int = 1,
+    start: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The tangent vectors of ``lyapunov_estimate`` carried along recorded pre-activations
+    [T, B, N] from ``start`` [B, N, vectors] (else the fixed random start): the vectors before
+    steps 0, every, 2 every, ... ([T // every, B, N, vectors]) and after the last step (the next
+    rollout's start). Windows of ``every`` steps started from them read the long-run exponent."""
+    gate = 1.0 - torch.tanh(preact.to(W.dtype)) ** 2
+    T, B, N = gate.shape
+    v = _random_tangents(B, N, vectors, W) if start is None else start.to(W.dtype)
+    out = []
+    for t in range(T):
+        if t % every == 0:
+            out.append(v)
+        v = _tangent_step(W, gate[t], v, dt, cell, vectors)[0]
+    return torch.stack(out), v
+
+
+def _random_tangents(B: int, N: int, vectors: int, W: torch.Tensor) -> torch.Tensor:
+    """The fixed random start: ``vectors`` orthonormal vectors [B, N, vectors] (seed 0)."""
+    start = torch.randn(B, N, vectors, dtype=W.dtype, generator=torch.Generator().manual_seed(0)).to(W.device)
+    return torch.linalg.qr(start)[0] if vectors > 1 else start / start.norm(dim=1, keepdim=True)
+
+
+def _tangent_step(W, gate, v, dt, cell, vectors):
+    """One Benettin step: J_t v renormalised, and the leading direction's growth."""
+    # W v for every trajectory as one [B k, N] x [N, N] product (a broadcast W @ v is a
+    # batched product with W copied per trajectory, about 16x slower on a CPU)
+    Jv = gate.unsqueeze(-1) * (v.transpose(1, 2) @ W.T).transpose(1, 2)  # [B, N, k]
+    Jv = v + dt * Jv if cell == "residual" else Jv
+    if vectors > 1:
+        v, R = torch.linalg.qr(Jv)
+        return v, R[:, 0, 0].abs()
+    growth = Jv.norm(dim=1)[:, 0]
+    return Jv / growth.clamp_min(1e-30)[:, None, None], growth
 
 
 @torch.no_grad()

@@ -503,7 +503,7 @@ def train(args: Args, resume: dict | None = None):
             actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
             if not torch.isfinite(actor_loss):
                 raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
-            lyap_loss = reg.lyapunov_loss(trace_a, num_updates)  # --crit-mode lyapunov
+            lyap_loss = reg.lyapunov_loss(trace_a, num_updates, burn_in=args.burn_in)  # --crit-mode lyapunov
             if lyap_loss is not None:
                 actor_loss = actor_loss + lyap_loss
             actor_optimizer.zero_grad()

@@ -548,7 +548,7 @@ def train(args: Args, resume: dict | None = None):
                 if not torch.isfinite(actor_loss):
                     raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
                 actor_updates = num_updates // args.policy_frequency
-                lyap_loss = reg.lyapunov_loss(trace_a, actor_updates)  # --crit-mode lyapunov
+                lyap_loss = reg.lyapunov_loss(trace_a, actor_updates, burn_in=args.burn_in)  # --crit-mode lyapunov
                 if lyap_loss is not None:
                     actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()

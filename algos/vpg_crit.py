@@ -277,16 +277,19 @@ class Agent(nn.Module):
         return self.critic_head(critic_states).squeeze(-1)
 
 
+@torch.no_grad()
+def rollout_preact(agent, obs, h_prev, starts):
+    """The actor core's pre-activations along the rollout [T, E, N] and the states each step
+    started from (zeroed at episode starts), recomputed from the stored states."""
+    core = agent.actor_core
+    h_prev = h_prev * (1.0 - starts).unsqueeze(-1)
+    return agent.encoder(obs) @ core.weight_ih.T + core.bias + h_prev @ core.W.T, h_prev
+
+
 def log_diagnostics(writer, agent, args, step, rollout=None):
     """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/ (vanilla runs too)."""
     core = agent.actor_core
-    preact = hidden = None
-    if rollout is not None:  # recompute the pre-activations seen along the rollout
-        obs, h_prev, starts = rollout
-        h_prev = h_prev * (1.0 - starts).unsqueeze(-1)
-        with torch.no_grad():
-            preact = agent.encoder(obs) @ core.weight_ih.T + core.bias + h_prev @ core.W.T
-        hidden = h_prev
+    preact, hidden = rollout_preact(agent, *rollout) if rollout is not None else (None, None)
     diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden)
     for k, v in diag.items():
         writer.add_scalar(f"crit/{k}", v, step)
@@ -393,6 +396,7 @@ def train(args: Args, resume: dict | None = None):
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
+    v_a = None  # --crit-mode lyapunov: the actor core's tangent vectors, carried like h_a
     if resume:
         diag = resume["diag"]
         set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
@@ -483,6 +487,13 @@ def train(args: Args, resume: dict | None = None):
                 chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values)
             )
             b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
+            b_va0 = None
+            if reg.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
+                preact = rollout_preact(agent, obs_buf, h_actor_buf, starts)[0]
+                v0, v_a = crit_core.tangent_vectors(
+                    agent.actor_core.W, preact, L, args.dt, args.cell, args.reg.lyap_vectors, start=v_a
+                )
+                b_va0 = v0.reshape(-1, *v0.shape[2:])
 
             # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
             x = agent.encoder(b_obs)
@@ -496,7 +507,7 @@ def train(args: Args, resume: dict | None = None):
             adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8) if args.norm_adv else b_adv
             entropy_loss = agent.entropy(dist).mean()
             pg_loss = -(newlogprob * adv).mean() - args.ent_coef * entropy_loss
-            lyap_loss = reg.lyapunov_loss(trace_a, update)  # --crit-mode lyapunov
+            lyap_loss = reg.lyapunov_loss(trace_a, update, b_va0)  # --crit-mode lyapunov
             if lyap_loss is not None:
                 pg_loss = pg_loss + lyap_loss
             if not torch.isfinite(pg_loss):  # stop before the weights are touched

@@ -493,6 +493,54 @@ def test_lyapunov_estimate_gradcheck():
         assert torch.autograd.gradcheck(lambda w: exponent(w, vectors), (W,))  # noqa: B023
 
 
+def chaotic_residual_trace(N=40, T=96, B=3, gain=1.6, seed=0):
+    """W and the pre-activations of a chaotic residual core driven by noise (dt = 0.5)."""
+    gen = torch.Generator().manual_seed(seed)
+    W = torch.randn(N, N, generator=gen, dtype=torch.float64) * gain / math.sqrt(N) - 0.5 * torch.eye(N)
+    h, preacts = torch.zeros(B, N, dtype=torch.float64), []
+    for _ in range(T):
+        a = h @ W.T + 0.3 * torch.randn(B, N, generator=gen, dtype=torch.float64)
+        h = h + 0.5 * torch.tanh(a)
+        preacts.append(a)
+    return W, torch.stack(preacts)
+
+
+def test_windows_from_carried_tangent_vectors_read_the_long_run_exponent():
+    # Benettin's log growth is a sum over steps: windows that start from the vectors carried
+    # along the whole trajectory must average to the long-run estimate exactly, and windows
+    # from the random start do not (the vector has not aligned yet)
+    W, preact = chaotic_residual_trace()
+    T, B, N = preact.shape
+    L = 16
+    long_run = cc.lyapunov_estimate(W, preact, dt=0.5).item()
+    starts, last = cc.tangent_vectors(W, preact, L, dt=0.5)
+    assert starts.shape == (T // L, B, N, 1) and last.shape == (B, N, 1)
+    windows = preact.reshape(T // L, L, B, N).transpose(0, 1).reshape(L, -1, N)  # chunk c, trajectory b
+    carried = cc.lyapunov_estimate(W, windows, dt=0.5, start=starts.reshape(-1, N, 1)).item()
+    assert carried == pytest.approx(long_run, abs=1e-10)
+    assert abs(cc.lyapunov_estimate(W, windows, dt=0.5).item() - long_run) > 0.005
+    # the vector after the last step continues the trajectory: two halves carried = the whole
+    half = T // 2
+    _, mid = cc.tangent_vectors(W, preact[:half], L, dt=0.5)
+    second = cc.lyapunov_estimate(W, preact[half:], dt=0.5, start=mid).item()
+    first = cc.lyapunov_estimate(W, preact[:half], dt=0.5).item()
+    assert (first + second) / 2 == pytest.approx(long_run, abs=1e-10)
+
+
+def test_lyapunov_burn_in_turns_the_vector_without_counting_or_gradient():
+    W, preact = chaotic_residual_trace(T=24)
+    b = 8
+    _, turned = cc.tangent_vectors(W, preact[:b], 1, dt=0.5)
+    expected = cc.lyapunov_estimate(W, preact[b:], dt=0.5, start=turned).item()
+    x = preact.clone().requires_grad_()
+    est = cc.lyapunov_estimate(W, x, dt=0.5, burn_in=b)
+    assert est.item() == pytest.approx(expected, abs=1e-12)
+    est.backward()
+    assert x.grad[:b].abs().max().item() == 0.0 and x.grad[b:].abs().max().item() > 0.0
+    with pytest.raises(ValueError, match="burn_in"):
+        cc.lyapunov_estimate(W, preact, burn_in=24)
+
+
 def core_trace(core, seed, T=30, burn=20, B=4):
     """A tanh core's trace (pre-activations, states before each step) on its attractor."""
     h = torch.randn(B, core.hidden_size, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
