@@ -142,7 +142,7 @@ class Run:
     scalars: dict[str, Series]
     images: dict[str, bytes] = field(default_factory=dict)
     config: dict = field(default_factory=dict)
-    train_time_s: float | None = None  # done.json's training time over all sessions
+    done_time_s: float | None = None  # done.json's training time over all sessions
 
     @property
     def name(self) -> str:
@@ -160,8 +160,8 @@ class Run:
 
     def training_seconds(self) -> float:
         """The run's training time: done.json's, else the last logged, else first to last event."""
-        if self.train_time_s is not None:
-            return self.train_time_s
+        if self.done_time_s is not None:
+            return self.done_time_s
         train = self.scalars.get(TRAIN_TIME_TAG)
         if train is not None and len(train.values):
             return float(train.values[-1])
@@ -264,7 +264,7 @@ def load_run(path: str) -> Run | None:
         scalars=scalars,
         images=images,
         config=config,
-        train_time_s=float(done["wall_time_s"]) if done and "wall_time_s" in done else None,
+        done_time_s=float(done["wall_time_s"]) if done and "wall_time_s" in done else None,
     )
 
 
