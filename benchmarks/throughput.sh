@@ -11,6 +11,7 @@
 # Then the off-policy bound (benchmarks/offpolicy_bound.py) and a table of charts/SPS and, for
 # the off-policy runs, charts/SPS_learning (the rate while learning, without the warm-up).
 # Usage: bash benchmarks/throughput.sh [PPO/VPG steps, default 30720] [off-policy steps, default 10000]
+#        PAIRS="1 2" bash benchmarks/throughput.sh     # only those pairs (the bound runs with pair 8)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-30720}; off=${2:-10000}
@@ -24,15 +25,22 @@ run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
 big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
-run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
-run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait
-run ppo_crit "${ppo[@]}" --crit & run vpg_crit "${vpg[@]}" --crit; wait
-run vpg_vanilla "${vpg[@]}" & run ddpg_cpu algos/ddpg_crit.py "${cpu[@]}"; wait
-run td3_cpu algos/td3_crit.py "${cpu[@]}" & run sac_cpu algos/sac_crit.py "${cpu[@]}"; wait
-run td3_cpu_crit algos/td3_crit.py "${cpu[@]}" --crit & run sac_cpu_crit algos/sac_crit.py "${cpu[@]}" --crit; wait
-run td3_default algos/td3_crit.py "${big[@]}" & run sac_default algos/sac_crit.py "${big[@]}"; wait
-run ddpg_default algos/ddpg_crit.py "${big[@]}" & run ddpg_default_crit algos/ddpg_crit.py "${big[@]}" --crit; wait
-python benchmarks/offpolicy_bound.py
+pair() { [[ " ${PAIRS:-1 2 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
+if pair 1; then
+  run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
+fi
+if pair 2; then run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait; fi
+if pair 3; then run ppo_crit "${ppo[@]}" --crit & run vpg_crit "${vpg[@]}" --crit; wait; fi
+if pair 4; then run vpg_vanilla "${vpg[@]}" & run ddpg_cpu algos/ddpg_crit.py "${cpu[@]}"; wait; fi
+if pair 5; then run td3_cpu algos/td3_crit.py "${cpu[@]}" & run sac_cpu algos/sac_crit.py "${cpu[@]}"; wait; fi
+if pair 6; then
+  run td3_cpu_crit algos/td3_crit.py "${cpu[@]}" --crit & run sac_cpu_crit algos/sac_crit.py "${cpu[@]}" --crit; wait
+fi
+if pair 7; then run td3_default algos/td3_crit.py "${big[@]}" & run sac_default algos/sac_crit.py "${big[@]}"; wait; fi
+if pair 8; then
+  run ddpg_default algos/ddpg_crit.py "${big[@]}" & run ddpg_default_crit algos/ddpg_crit.py "${big[@]}" --crit; wait
+  python benchmarks/offpolicy_bound.py
+fi
 python - "$out" <<'PY'
 import glob, os, re, sys
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -42,7 +50,7 @@ for d in sorted(glob.glob(f"{sys.argv[1]}/runs/*")):
     tags = acc.Tags()["scalars"]
     last = lambda t: f"{acc.Scalars(t)[-1].value:.1f}" if t in tags else "-"
     print(f"| {os.path.basename(d).split('__')[1]} | {last('charts/SPS')} | {last('charts/SPS_learning')} |")
-mlp = open(f"{sys.argv[1]}/ppo_mlp.log").read()
-sps = re.findall(r"SPS (\d+)", mlp)
-print(f"| ppo_mlp_reference | {sps[-1] if sps else 'failed'} | - |")
+if os.path.exists(f"{sys.argv[1]}/ppo_mlp.log"):
+    sps = re.findall(r"SPS (\d+)", open(f"{sys.argv[1]}/ppo_mlp.log").read())
+    print(f"| ppo_mlp_reference | {sps[-1] if sps else 'failed'} | - |")
 PY
