@@ -29,6 +29,7 @@ from scipy import stats
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lyapunov_window import second_half  # noqa: E402
 from summarize import steps_to  # noqa: E402  (the score rule of the other tables)
 
 
@@ -67,11 +68,8 @@ class Seed:
 
 
 def second_half_mean(acc: EventAccumulator, tag: str) -> float:
-    if tag not in acc.Tags()["scalars"]:
-        return math.nan
-    events = acc.Scalars(tag)
-    steps, values = np.array([e.step for e in events]), np.array([e.value for e in events])
-    return float(values[steps >= steps.max() / 2].mean())
+    read = second_half(acc, tag)
+    return math.nan if read is None else float(read[1].mean())
 
 
 def from_run(path: str, env_id: str, threshold: float, window: int) -> Seed | None:
