@@ -547,10 +547,11 @@ def lyapunov_estimate(
     first diagonal entry is the leading growth). Returns the mean log growth per step of the
     leading direction, averaged over B. The gradient flows into W and, through the gates, into
     whatever made the pre-activations. From a random start the vector needs steps to align
-    with the most expanding direction, so over a short window the estimate misses the
-    long-run exponent (on trained cores it reads lower); two remedies: ``start`` [B, N, vectors], orthonormal vectors already
-    aligned (``tangent_vectors`` carries them along the rollout the window was cut from), and
-    ``burn_in``, the first steps only turning the vectors (no gradient, not counted)."""
+    with the most expanding direction, so over a short window the estimate misses the long-run
+    exponent (on trained cores it reads lower). Two remedies: ``start`` [B, N, vectors],
+    orthonormal vectors already aligned (``tangent_vectors`` carries them along the rollout the
+    window was cut from), and ``burn_in``, the first steps only turning the vectors (no
+    gradient, not counted)."""
     gate = 1.0 - torch.tanh(preact) ** 2  # [T, B, N]
     T, B, N = gate.shape
     v = _random_tangents(B, N, vectors, W) if start is None else start.to(W.dtype)

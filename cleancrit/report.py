@@ -73,6 +73,17 @@ CRITICALITY_TAGS = {
     "crit/mean_violation": "mean violation of w_ij w_ji = w_ii w_jj",
     "crit/hidden_rms": "hidden-state RMS",
 }
+# Fig. 6's question, which spectral figure ends near 1: first -> last of each, in the report's table
+SPECTRAL_TAGS = (
+    "crit/rho_I_plus_dtW",
+    "crit/rho_W",
+    "crit/max_re_eig_W",
+    "crit/rho_J_traj",
+    "crit/lyapunov_max",
+    "crit/hidden_rms",
+    "crit/hidden_max_abs",
+    "crit/scatter_q13",
+)
 SCATTER_TAGS = ("crit/motif_scatter_before", "crit/motif_scatter_after")
 ABLATION_VARIANTS = ("vanilla", "motif", "criticality", "motif+criticality")
 VARIANT_ORDER = tuple(VARIANT_FLAGS)  # the sweep's named variants, in its order
@@ -462,6 +473,15 @@ def vanilla_of(groups: list[Group], group: Group, baseline: str | None = None) -
     return candidates[0] if len(candidates) == 1 else None
 
 
+def first_last(g: Group, tag: str) -> dict:
+    """Summaries over the group's seeds of the first and the last finite logged value of ``tag``
+    (a NaN such as scatter_q13's with no motif pair yet is skipped)."""
+    series = [r.scalars[tag].values for r in g.runs if tag in r.scalars]
+    series = [v[np.isfinite(v)] for v in series]
+    series = [v for v in series if len(v)]
+    return {"first": summary([v[0] for v in series]), "last": summary([v[-1] for v in series])}
+
+
 def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
     """All the numbers of the report (report.json), per group and per comparison with vanilla."""
     rows, comparisons = [], []
@@ -470,13 +490,8 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
         final = [run_return(r, r.last_step, args.window, args.return_tag) if r.complete else math.nan for r in g.runs]
         half = [run_return(r, args.halfway * nominal_length(r), args.window, args.return_tag) for r in g.runs]
         finals[id(g)] = summary(final)
-        motifs = {}
-        for tag in MOTIF_TAGS:
-            series = [r.scalars[tag] for r in g.runs if tag in r.scalars and len(r.scalars[tag].values)]
-            motifs[tag] = {
-                "first": summary([s.values[0] for s in series]),
-                "last": summary([s.values[-1] for s in series]),
-            }
+        motifs = {tag: first_last(g, tag) for tag in MOTIF_TAGS}
+        spectra = {tag: first_last(g, tag) for tag in SPECTRAL_TAGS}
         train_time = [r.training_seconds() for r in g.runs]
         rows.append(
             {
@@ -492,6 +507,7 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
                 "return_at_halfway": summary(half),
                 "training_time_s": summary(train_time),
                 "motifs": motifs,
+                "spectra": spectra,
                 "_group": g,
             }
         )
@@ -909,6 +925,17 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
 
     body += ["", "## Spectral radius, Lyapunov exponent, violation (Fig. 6)", ""]
     criticality_figures(groups, args, body, notes)
+    body += [
+        "First -> last logged value (the first finite one for scatter_q13, NaN until a motif pair",
+        "exists); the paper's Fig. 6 ends near 1.000021.",
+        "",
+        "| algo | env | variant | " + " | ".join(t.removeprefix("crit/") for t in SPECTRAL_TAGS) + " |",
+        "|---|---|---|" + "---|" * len(SPECTRAL_TAGS),
+    ]
+    for row in numbers["groups"]:
+        cells = [f"{fmt(row['spectra'][t]['first'], 3)} -> {fmt(row['spectra'][t]['last'], 3)}" for t in SPECTRAL_TAGS]
+        body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | " + " | ".join(cells) + " |")
+    body.append("")
 
     body += [
         "## Motif scatter before and after training (Fig. 5)",

@@ -1,6 +1,7 @@
 """cleancrit.report on synthetic event files with known values: exact table numbers."""
 
 import json
+import math
 import os
 
 import matplotlib.colors
@@ -42,6 +43,8 @@ def write_run(
     for tag in report.CRITICALITY_TAGS:
         w.add_scalar(tag, 1.2, 0, walltime=T0)
         w.add_scalar(tag, 1.0, end, walltime=wall(end))
+    for step, q in ((0, math.nan), (end // 2, 0.5), (end, 0.25)):  # NaN: no motif pair yet
+        w.add_scalar("crit/scatter_q13", q, step, walltime=wall(step))
     for step, r in returns:
         w.add_scalar("charts/episodic_return", r, step, walltime=wall(step))
         if resumed_after is not None:
@@ -129,6 +132,12 @@ def test_tables_from_known_values(known_runs, tmp_path):
         in md
     )
     assert "0.0126 ± 0.0001 (n=2) -> 0.0990 ± 0.0014 (n=2)" in md
+    # Fig. 6's table: first -> last of each spectral figure, scatter_q13 from its first finite value
+    assert crit["spectra"]["crit/scatter_q13"]["first"]["mean"] == 0.5
+    assert crit["spectra"]["crit/scatter_q13"]["last"]["mean"] == 0.25
+    assert "| 1.200 ± 0.000 (n=2) -> 1.000 ± 0.000 (n=2) |" in md
+    assert "| 0.500 ± 0.000 (n=2) -> 0.250 ± 0.000 (n=2) |" in md
+    assert crit["spectra"]["crit/max_re_eig_W"]["first"]["n"] == 0  # not logged: n/a, no error
     assert "Nothing: every group has complete runs" in md
     for png in (
         "learning_curves_ppo.png",
