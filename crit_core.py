@@ -496,10 +496,10 @@ class Regularizer:
         ``trace`` = (pre-activations, the state each step started from), [T, B, N] each, from
         ``ResidualRNN.forward(..., return_trace=True)``; ``start`` and ``burn_in`` as in
         ``lyapunov_estimate`` (windows cut from a rollout start from its ``tangent_vectors``,
-        replayed windows turn the vector during their state burn-in). The estimate keeps the pre-activations'
-        dependence on W for one step only (a_t = W h_{t-1} + ..., h_{t-1} held fixed): through
-        the whole window the gradient of a chaotic trajectory is dominated by its sensitivity to
-        initial conditions and does not lower the exponent (docs/METHOD.md §7)."""
+        replayed windows turn the vector during their state burn-in). The estimate keeps the
+        pre-activations' dependence on W for one step only (a_t = W h_{t-1} + ..., h_{t-1} held
+        fixed): through the whole window the gradient of a chaotic trajectory is dominated by
+        its sensitivity to initial conditions and does not lower the exponent (docs/METHOD.md §7)."""
         if not (self.lyapunov and n % self.cfg.reg_every == 0):
             return None
         preact, prev = trace
@@ -541,7 +541,7 @@ def lyapunov_estimate(
     """The largest Lyapunov exponent along recorded trajectories, differentiable (Benettin).
 
     preact: [T, B, N] pre-activations a_t = W h + U x + b along B trajectories. ``vectors``
-    tangent vectors per trajectory (a fixed random start) are pushed through the step Jacobians
+    tangent vectors per trajectory (from ``start``, else a fixed random start) are pushed through the step Jacobians
     J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or diag(1 - tanh(a_t)^2) W (tanh) and
     renormalised every step (one vector: by its norm; several: by a QR decomposition, whose
     first diagonal entry is the leading growth). Returns the mean log growth per step of the
