@@ -541,17 +541,18 @@ def lyapunov_estimate(
     """The largest Lyapunov exponent along recorded trajectories, differentiable (Benettin).
 
     preact: [T, B, N] pre-activations a_t = W h + U x + b along B trajectories. ``vectors``
-    tangent vectors per trajectory (from ``start``, else a fixed random start) are pushed through the step Jacobians
-    J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or diag(1 - tanh(a_t)^2) W (tanh) and
-    renormalised every step (one vector: by its norm; several: by a QR decomposition, whose
-    first diagonal entry is the leading growth). Returns the mean log growth per step of the
-    leading direction, averaged over B. The gradient flows into W and, through the gates, into
-    whatever made the pre-activations. From a random start the vector needs steps to align
-    with the most expanding direction, so over a short window the estimate misses the long-run
-    exponent (on trained cores it reads lower). Two remedies: ``start`` [B, N, vectors],
-    orthonormal vectors already aligned (``tangent_vectors`` carries them along the rollout the
-    window was cut from), and ``burn_in``, the first steps only turning the vectors (no
-    gradient, not counted)."""
+    tangent vectors per trajectory (from ``start``, else a fixed random start) are pushed
+    through the step Jacobians J_t = I + dt diag(1 - tanh(a_t)^2) W (residual) or
+    diag(1 - tanh(a_t)^2) W (tanh) and renormalised every step (one vector: by its norm;
+    several: by a QR decomposition, whose first diagonal entry is the leading growth). Returns
+    the mean log growth per step of the leading direction, averaged over B. The gradient flows
+    into W and, through the gates, into whatever made the pre-activations.
+
+    From a random start a vector needs steps to align with the most expanding direction, so
+    over a short window the estimate misses the long-run exponent (on trained cores it reads
+    lower). Two remedies: ``start`` [B, N, vectors], orthonormal vectors already aligned
+    (``tangent_vectors`` carries them along the rollout the window was cut from), and
+    ``burn_in``, the first steps only turning the vectors (no gradient, not counted)."""
     gate = 1.0 - torch.tanh(preact) ** 2  # [T, B, N]
     T, B, N = gate.shape
     v = _random_tangents(B, N, vectors, W) if start is None else start.to(W.dtype)
