@@ -50,7 +50,14 @@ muts = [
         "local = preact.detach()",
     ),
     ("Lyapunov target ignored", "(lam - self.cfg.lyap_target) ** 2", "lam ** 2"),
-    ("QR growth read from the wrong entry", "growth = R[:, 0, 0].abs()", "growth = R[:, -1, -1].abs()"),
+    ("QR growth read from the wrong entry", "return v, R[:, 0, 0].abs()", "return v, R[:, -1, -1].abs()"),
+    (
+        "tangent vectors recorded after their step",
+        "            out.append(v)",
+        "            out.append(_tangent_step(W, gate[t], v, dt, cell, vectors)[0])",
+    ),
+    ("tangent vectors: the last one not handed on", "return torch.stack(out), v", "return torch.stack(out), start"),
+    ("tangent burn-in steps counted", "return (log_growth / (T - burn_in)).mean()", "return (log_growth / T).mean()"),
 ]
 orig = open("crit_core.py").read()
 try:
