@@ -2,7 +2,7 @@
 # Steps per second of every algorithm, in side-by-side pairs on the two cores (one thread each),
 # so that both runs of a pair see the same machine (this host's speed drifts over minutes):
 #   1. recurrent PPO (defaults, N = 512) | a feed-forward PPO (benchmarks/ppo_mlp_reference.py)
-#   2. PPO vanilla | PPO --crit-mode lyapunov (the global mode's cost)
+#   2. PPO vanilla | PPO --crit-mode lyapunov (the global mode's cost); 2c. the same on CartPoleNoVel
 #   3. PPO --crit | VPG --crit
 #   4. VPG vanilla | DDPG --preset cpu
 #   5. TD3 --preset cpu | SAC --preset cpu      6. the same with --crit
@@ -25,11 +25,16 @@ run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
 big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
-pair() { [[ " ${PAIRS:-1 2 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
+pair() { [[ " ${PAIRS:-1 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
 if pair 1; then
   run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
 fi
 if pair 2; then run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait; fi
+if pair 2c; then  # the same on CartPoleNoVel with the study's flags (four Lyapunov calls per update)
+  cp=(--env-id cleancrit/CartPoleNoVel-v1 --update-epochs 4 --ent-coef 0.01)
+  run ppo_vanilla_cp "${ppo[@]}" "${cp[@]}" & run ppo_lyapunov_cp "${ppo[@]}" "${cp[@]}" --crit --crit-mode lyapunov --reg-every 16
+  wait
+fi
 if pair 3; then run ppo_crit "${ppo[@]}" --crit & run vpg_crit "${vpg[@]}" --crit; wait; fi
 if pair 4; then run vpg_vanilla "${vpg[@]}" & run ddpg_cpu algos/ddpg_crit.py "${cpu[@]}"; wait; fi
 if pair 5; then run td3_cpu algos/td3_crit.py "${cpu[@]}" & run sac_cpu algos/sac_crit.py "${cpu[@]}"; wait; fi
