@@ -10,7 +10,9 @@ Every directory under the folder that holds an event file is a run. Runs are gro
 
   report.md                     everything below, with the definitions and a list of what is
                                 missing or uneven (single seeds, unfinished runs, runs of
-                                different lengths, missing tags, duplicate run directories)
+                                different lengths, missing tags, duplicate run directories),
+                                and the tables: Table 1, Table 2, the dose-response, and
+                                Fig. 6's first -> last of every spectral figure and |h|
   report.json                   the tables' numbers
   learning_curves_<algo>.png    return against steps, one panel per env, mean and 95% band
                                 across seeds (Fig. 4; Fig. 8 for the off-policy algorithms)
