@@ -559,9 +559,7 @@ def lyapunov_estimate(
     if not 0 <= burn_in < T:
         raise ValueError(f"burn_in {burn_in} must lie in [0, {T}) for a window of {T} steps")
     log_growth = W.new_zeros(B)
-    for t in range(T):
-        if t == burn_in:
-            v = v.detach()
+    for t in range(T):  # the burn-in steps run without gradient, so v leaves them detached
         with torch.set_grad_enabled(t >= burn_in and torch.is_grad_enabled()):
             v, growth = _tangent_step(W, gate[t], v, dt, cell, vectors)
         if t >= burn_in:
