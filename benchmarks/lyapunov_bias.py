@@ -28,24 +28,29 @@ from cleancrit.evaluate import import_algo, load_agent_state, make_eval_env  # n
 
 @torch.no_grad()
 def record_preact(run_dir: str, trajectories: int, steps: int) -> tuple[torch.Tensor, dict, object]:
-    """Pre-activations [steps, trajectories, N] of the actor core along the trained policy."""
+    """Pre-activations [steps, trajectories, N] of the actor core along the trained policy
+    (recomputed by the script's own ``rollout_preact`` from the states each step started from)."""
     config = json.load(open(os.path.join(run_dir, "config.json")))
     checkpoint = load_agent_state(run_dir)
     envs = make_eval_env(config, checkpoint.get("obs_rms"), config["seed"], run_dir, False)
-    policy = import_algo(config.get("algo", "ppo")).load_policy(checkpoint, envs)
-    core, encoder = policy.agent.actor_core, policy.agent.encoder
-    out = torch.zeros(steps, trajectories, core.hidden_size)
+    algo = import_algo(config.get("algo", "ppo"))
+    policy = algo.load_policy(checkpoint, envs)
+    preacts = []
     for b in range(trajectories):
         obs, _ = envs.reset(seed=10_000 + b)
         state, starts = policy.initial_state(1), torch.ones(1)
-        for t in range(steps):
+        obs_buf, h_buf, start_buf = [], [], []
+        for _ in range(steps):
             x = torch.as_tensor(obs, dtype=torch.float32)
-            h_prev = state * (1.0 - starts).unsqueeze(-1)
-            out[t, b] = (encoder(x[None])[0] @ core.weight_ih.T + core.bias + h_prev @ core.W.T)[0]
+            obs_buf.append(x)
+            h_buf.append(state)
+            start_buf.append(starts)
             actions, state = policy.act(x, state, starts)
             obs, _, term, trunc, _ = envs.step(actions)
             starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-    return out, config, core
+        rollout = (torch.stack(obs_buf), torch.stack(h_buf), torch.stack(start_buf))
+        preacts.append(algo.rollout_preact(policy.agent, *rollout)[0][:, 0])
+    return torch.stack(preacts, dim=1), config, policy.agent.actor_core
 
 
 def main(argv=None) -> int:
