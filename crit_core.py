@@ -156,26 +156,26 @@ class _Unroll(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
-        W_T, prevs, gates, states, preacts = W.T, [], [], [], []
-        for t in range(drive.shape[0]):
+        # W^T made contiguous once: the per-step products read it faster (same values); the
+        # outputs are written into preallocated [T, B, N] buffers instead of stacked at the end
+        W_T, T = W.T.contiguous(), drive.shape[0]
+        prevs, gates, states = (drive.new_empty((T,) + h.shape) for _ in range(3))
+        preacts = torch.empty_like(prevs) if trace else None
+        a = None
+        for t in range(T):
             if keep is not None:
-                h = h * keep[t]
-            prevs.append(h)
-            a = torch.addmm(drive[t], h, W_T)
-            gate = torch.tanh(a)
-            h = torch.add(h, gate, alpha=dt) if residual else gate
-            gates.append(gate)
-            states.append(h)
-            if trace:
-                preacts.append(a)
-        prevs = torch.stack(prevs)
-        ctx.save_for_backward(prevs, torch.stack(gates), W, keep)
+                h = torch.mul(h, keep[t], out=prevs[t])
+            else:
+                prevs[t] = h
+            a = torch.addmm(drive[t], h, W_T, out=preacts[t] if trace else a)
+            gate = torch.tanh(a, out=gates[t])
+            h = torch.add(h, gate, alpha=dt, out=states[t]) if residual else states[t].copy_(gate)
+        ctx.save_for_backward(prevs, gates, W, keep)
         ctx.dt, ctx.residual = dt, residual
         if not trace:
-            return torch.stack(states)
-        preacts = torch.stack(preacts)
+            return states
         ctx.mark_non_differentiable(preacts, prevs)
-        return torch.stack(states), preacts, prevs
+        return states, preacts, prevs
 
     @staticmethod
     def backward(ctx, grad_states, *_trace_grads):
@@ -185,7 +185,7 @@ class _Unroll(torch.autograd.Function):
         grad_pre, g = torch.empty_like(gates), torch.zeros_like(prevs[0])
         for t in range(gates.shape[0] - 1, -1, -1):
             g = g + grad_states[t]  # dL/dh_t: from the output and from step t + 1
-            grad_pre[t] = da = g * slope[t]
+            da = torch.mul(g, slope[t], out=grad_pre[t])
             g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
             if keep is not None:
                 g = g * keep[t]
@@ -514,8 +514,8 @@ class Regularizer:
 # --------------------------------------------------------------------------------------
 # 4. Diagnostics (docs/METHOD.md §5)
 # --------------------------------------------------------------------------------------
-def spectral_radius(M: torch.Tensor) -> float:
-    return torch.linalg.eigvals(M.detach().double()).abs().max().item()
+def spectral_radius(M: torch.Tensor, dtype: torch.dtype = torch.float64) -> float:
+    return torch.linalg.eigvals(M.detach().to(dtype)).abs().max().item()
 
 
 def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
@@ -617,7 +617,8 @@ def lyapunov_exponent(
 ) -> dict[str, float]:
     """Largest Lyapunov exponent along real trajectories (``lyapunov_estimate`` in float64,
     one tangent vector), and the mean spectral radius of J_t on ``n_rho`` states spread along
-    the path."""
+    the path (in single precision: these eigendecompositions are most of a diagnostics call's
+    time, float32's is several times faster, and rho(J_t) is read to a few digits)."""
     W = W.detach().double()
     lam = lyapunov_estimate(W, preact.double(), dt, cell)
     gate = 1.0 - torch.tanh(preact.double()) ** 2
@@ -626,7 +627,7 @@ def lyapunov_exponent(
     rhos = []
     for t in torch.linspace(0, T - 1, min(n_rho, T)).long().tolist():
         J = gate[t, 0].unsqueeze(1) * W
-        rhos.append(spectral_radius(eye + dt * J if cell == "residual" else J))
+        rhos.append(spectral_radius(eye + dt * J if cell == "residual" else J, torch.float32))
     return {"lyapunov_max": lam.item(), "rho_J_traj": sum(rhos) / len(rhos)}
 
 

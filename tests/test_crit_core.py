@@ -381,8 +381,8 @@ def test_lyapunov_uses_dt(dt):
     lam = cc.lyapunov_exponent(W, preact, dt=dt)["lyapunov_max"]
     eig = torch.linalg.eigvalsh(W)
     assert lam == pytest.approx(math.log((1 + dt * eig).abs().max().item()), abs=0.02)
-    rho = cc.lyapunov_exponent(W, preact, dt=dt)["rho_J_traj"]
-    assert rho == pytest.approx((1 + dt * eig).abs().max().item(), abs=1e-9)
+    rho = cc.lyapunov_exponent(W, preact, dt=dt)["rho_J_traj"]  # single precision
+    assert rho == pytest.approx((1 + dt * eig).abs().max().item(), abs=1e-5)
 
 
 def test_motif_scatter_values():
