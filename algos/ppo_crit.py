@@ -286,10 +286,11 @@ class Agent(nn.Module):
         return actor[0], s_c, actor[1], h_c, actor[2] if with_trace else None
 
     def dist(self, actor_states):
-        out = self.actor_head(actor_states)
+        out = self.actor_head(actor_states)  # no argument checks: they cost a few ops per call,
+        # and a non-finite state or loss stops the run before it could reach the head
         if self.discrete:
-            return Categorical(logits=out)
-        return Normal(out, self.actor_logstd.expand_as(out).exp())
+            return Categorical(logits=out, validate_args=False)
+        return Normal(out, self.actor_logstd.expand_as(out).exp(), validate_args=False)
 
     def log_prob(self, dist, action):
         return dist.log_prob(action) if self.discrete else dist.log_prob(action).sum(-1)
@@ -384,8 +385,8 @@ def train(args: Args, resume: dict | None = None):
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     optimizer = torch.optim.Adam(
-        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, foreach=True
-    )
+        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, fused=True
+    )  # fused: one kernel per step instead of a dozen foreach ops; the numbers differ in rounding
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])
