@@ -89,11 +89,14 @@ def dose_rows(groups, baseline, threshold: float, final_return, steps_to) -> lis
     return rows
 
 
-def fmt_ci(stat, digits: int) -> str:
+def fmt_ci(stat, digits: int, general: bool = False) -> str:
+    """mean ± half-width, to ``digits`` decimals, or significant digits when ``general`` (for
+    values that span magnitudes: the paper's core starts with a violation near 1e-6)."""
     mean, half, n = stat
     if n == 0:
         return "n/a"
-    return f"{mean:.{digits}f}" + ("" if math.isnan(half) else f" ± {half:.{digits}f}")
+    f = "g" if general else "f"
+    return f"{mean:.{digits}{f}}" + ("" if math.isnan(half) else f" ± {half:.{digits}{f}}")
 
 
 def dose_table(rows: list[dict], threshold: float) -> list[str]:
@@ -118,7 +121,7 @@ def dose_table(rows: list[dict], threshold: float) -> list[str]:
             f"| {r['label']} | {dose} | {len(r['seeds'])} | {fmt_ci(r['steps_to_threshold'], 0)} "
             f"({r['reached']}/{len(r['seeds'])}) | {fmt_ci(r['final_return'], 1)} | "
             + " | ".join(fmt_ci(r[t], 3) for t in ("crit/p4", "crit/p5", "crit/p9", "crit/p10"))
-            + f" | {fmt_ci(r['violation_start'], 4)} -> {fmt_ci(r['violation_end'], 4)} | "
+            + f" | {fmt_ci(r['violation_start'], 3, True)} -> {fmt_ci(r['violation_end'], 3, True)} | "
             f"{fmt_ci(r['crit/lyapunov_max'], 3)} | {fmt_ci(r['crit/rho_I_plus_dtW'], 3)} |"
         )
     return lines

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from torch.utils.tensorboard import SummaryWriter
 
+from cleancrit import dose as dose_mod
 from cleancrit import report
 from cleancrit.plots import plt
 
@@ -254,6 +255,9 @@ def test_dose_response_table_and_baseline(tmp_path):
     text = (out / "report.md").read_text()
     assert "baseline `ppo_vanilla_dr`, threshold 90" in text and "lambdas 30, 10 (shared, values)" in text
     assert "| lyapunov, target -0.05, lambda_lyap 1 |" in text
+    # violations span magnitudes (the paper's core starts near 1e-6): significant digits
+    assert dose_mod.fmt_ci((1.31e-6, 2.5e-8, 3), 3, general=True) == "1.31e-06 ± 2.5e-08"
+    assert dose_mod.fmt_ci((0.5, math.nan, 1), 3) == "0.500"
     # without --baseline the variants have no unique vanilla group: no dose section, a note
     args.baseline = None
     assert report.main(args) == 0
