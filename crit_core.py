@@ -157,19 +157,20 @@ class _Unroll(torch.autograd.Function):
     @staticmethod
     def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
         # W^T made contiguous once: the per-step products read it faster (same values); the
-        # outputs are written into preallocated [T, B, N] buffers instead of stacked at the end
+        # outputs are written into preallocated [T, B, N] buffers, stepped through as views
         W_T, T = W.T.contiguous(), drive.shape[0]
         prevs, gates, states = (drive.new_empty((T,) + h.shape) for _ in range(3))
         preacts = torch.empty_like(prevs) if trace else None
         a = None
-        for t in range(T):
+        views = zip(drive.unbind(), prevs.unbind(), gates.unbind(), states.unbind())
+        for t, (drive_t, prev_t, gate_t, state_t) in enumerate(views):
             if keep is not None:
-                h = torch.mul(h, keep[t], out=prevs[t])
+                h = torch.mul(h, keep[t], out=prev_t)
             else:
-                prevs[t] = h
-            a = torch.addmm(drive[t], h, W_T, out=preacts[t] if trace else a)
-            gate = torch.tanh(a, out=gates[t])
-            h = torch.add(h, gate, alpha=dt, out=states[t]) if residual else states[t].copy_(gate)
+                prev_t.copy_(h)
+            a = torch.addmm(drive_t, h, W_T, out=preacts[t] if trace else a)
+            torch.tanh(a, out=gate_t)
+            h = torch.add(h, gate_t, alpha=dt, out=state_t) if residual else state_t.copy_(gate_t)
         ctx.save_for_backward(prevs, gates, W, keep)
         ctx.dt, ctx.residual = dt, residual
         if not trace:
@@ -183,9 +184,11 @@ class _Unroll(torch.autograd.Function):
         # dL/da_t = dL/dh_t * dt (1 - tanh(a_t)^2) (dt = 1 for the tanh cell)
         slope = (1.0 - gates**2) * (ctx.dt if ctx.residual else 1.0)
         grad_pre, g = torch.empty_like(gates), torch.zeros_like(prevs[0])
-        for t in range(gates.shape[0] - 1, -1, -1):
-            g = g + grad_states[t]  # dL/dh_t: from the output and from step t + 1
-            da = torch.mul(g, slope[t], out=grad_pre[t])
+        views = list(zip(grad_states.unbind(), slope.unbind(), grad_pre.unbind()))
+        for t in range(len(views) - 1, -1, -1):
+            grad_state_t, slope_t, grad_pre_t = views[t]
+            g = g + grad_state_t  # dL/dh_t: from the output and from step t + 1
+            da = torch.mul(g, slope_t, out=grad_pre_t)
             g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
             if keep is not None:
                 g = g * keep[t]
