@@ -156,9 +156,8 @@ class _Unroll(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
-        # W^T made contiguous once: the per-step products read it faster (same values); the
-        # outputs are written into preallocated [T, B, N] buffers, stepped through as views
-        W_T, T = W.T.contiguous(), drive.shape[0]
+        # the outputs are written into preallocated [T, B, N] buffers, stepped through as views
+        W_T, T = W.T, drive.shape[0]
         prevs, gates, states = (drive.new_empty((T,) + h.shape) for _ in range(3))
         preacts = torch.empty_like(prevs) if trace else None
         a = None
