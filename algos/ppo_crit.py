@@ -385,8 +385,8 @@ def train(args: Args, resume: dict | None = None):
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     optimizer = torch.optim.Adam(
-        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, fused=True
-    )  # fused: one kernel per step instead of a dozen foreach ops; the numbers differ in rounding
+        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, foreach=True
+    )
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])
