@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 rev=${1:?usage: $0 REV [SEEDS] [STEPS] [FLAGS...]}; seeds=${2:-1 2 3 4 5}; steps=${3:-150000}; shift $(($# < 3 ? $# : 3))
 base_tree=$(mktemp -d)/base
 git worktree add --detach --quiet "$base_tree" "$rev"
-trap 'git worktree remove --force "$base_tree"' EXIT
+trap 'git worktree remove --force "$base_tree"; rmdir "$(dirname "$base_tree")"' EXIT
 export OMP_NUM_THREADS=1
 out=$PWD/runs/ab_$(date +%s); mkdir -p "$out/base" "$out/new"
 train() {  # train TREE NAME SEED [FLAGS...]: one run under $out/NAME, with that tree's code
