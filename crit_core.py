@@ -156,22 +156,28 @@ class _Unroll(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
-        # the outputs are written into preallocated [T, B, N] buffers, stepped through as views
+        # Outputs go into preallocated [T, B, N] buffers, stepped through as views. A state is
+        # masked only at steps where some sequence resets (keep != 1; one host sync to find
+        # them): multiplying by 1 is the identity, so skipping it changes no value, and most
+        # steps have no reset. The states each step started from are formed after the loop in
+        # two bulk ops, not T copies.
         W_T, T = W.T, drive.shape[0]
-        prevs, gates, states = (drive.new_empty((T,) + h.shape) for _ in range(3))
-        preacts = torch.empty_like(prevs) if trace else None
-        a = None
-        views = zip(drive.unbind(), prevs.unbind(), gates.unbind(), states.unbind())
-        for t, (drive_t, prev_t, gate_t, state_t) in enumerate(views):
-            if keep is not None:
-                h = torch.mul(h, keep[t], out=prev_t)
-            else:
-                prev_t.copy_(h)
+        masked = [False] * T if keep is None else (keep != 1).flatten(1).any(1).tolist()
+        gates = drive.new_empty((T,) + h.shape)
+        states = torch.empty_like(gates) if residual else gates  # tanh cell: the state is the gate
+        preacts = torch.empty_like(gates) if trace else None
+        h0, a = h, None
+        for t, (drive_t, gate_t, state_t) in enumerate(zip(drive.unbind(), gates.unbind(), states.unbind())):
+            if masked[t]:
+                h = h * keep[t]
             a = torch.addmm(drive_t, h, W_T, out=preacts[t] if trace else a)
             torch.tanh(a, out=gate_t)
-            h = torch.add(h, gate_t, alpha=dt, out=state_t) if residual else state_t.copy_(gate_t)
+            h = torch.add(h, gate_t, alpha=dt, out=state_t) if residual else state_t
+        prevs = torch.cat((h0.unsqueeze(0), states[:-1]))
+        if any(masked):
+            prevs = prevs * keep
         ctx.save_for_backward(prevs, gates, W, keep)
-        ctx.dt, ctx.residual = dt, residual
+        ctx.dt, ctx.residual, ctx.masked = dt, residual, masked
         if not trace:
             return states
         ctx.mark_non_differentiable(preacts, prevs)
@@ -189,7 +195,7 @@ class _Unroll(torch.autograd.Function):
             g = g + grad_state_t  # dL/dh_t: from the output and from step t + 1
             da = torch.mul(g, slope_t, out=grad_pre_t)
             g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
-            if keep is not None:
+            if ctx.masked[t]:
                 g = g * keep[t]
         grad_W = grad_pre.flatten(0, 1).T @ prevs.flatten(0, 1) if ctx.needs_input_grad[2] else None
         return grad_pre, g, grad_W, None, None, None, None

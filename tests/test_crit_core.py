@@ -631,8 +631,11 @@ def test_unroll_backward_matches_autograd_through_the_loop(cell):
 
     for fused, loop in zip(grads(False), grads(True)):
         assert torch.allclose(fused, loop, rtol=1e-12, atol=1e-12)
-    with torch.no_grad():  # the same forward values, bit for bit
-        assert torch.equal(core(x, h0, starts)[0], core(x, h0, starts, return_preact=True)[0])
+    for s in (starts, None):  # the fused forward (gradient on) gives the loop's states bit for bit
+        with torch.no_grad():
+            loop_states = core(x, h0, s)[0]
+        assert torch.equal(core(x, h0, s)[0].detach(), loop_states)
+    with torch.no_grad():
         loop_trace = core(x, h0, starts, return_trace=True)[2]  # no gradient: the plain loop
     fused_trace = core(x, h0, starts, return_trace=True)[2]  # the Lyapunov mode's trace, fused
     assert all(torch.equal(f, l) and not f.requires_grad for f, l in zip(fused_trace, loop_trace))
