@@ -154,7 +154,7 @@ def make_vector_env(
     if not isinstance(envs.single_observation_space, gym.spaces.Box):
         raise ValueError(f"{env_id}: observation space {envs.single_observation_space} is not a Box")
     if isinstance(envs.single_action_space, gym.spaces.Box):
-        envs = gym.wrappers.vector.ClipAction(envs)
+        envs = clip_actions(envs)
     if normalize:
         if len(envs.single_observation_space.shape) == 1:  # images are scaled by the encoder
             envs = NormalizeObservation(envs)
@@ -162,6 +162,22 @@ def make_vector_env(
         envs = gym.wrappers.vector.TransformReward(envs, lambda r: np.clip(r, -10, 10))
     envs.action_space.seed(seed)
     return envs
+
+
+def clip_actions(envs):
+    """Actions clipped to the env's bounds, its action spaces unbounded: Gymnasium's vector
+    ClipAction, as one np.clip over the batch (its own clips each env's action in turn)."""
+    space = envs.single_action_space
+
+    def unbounded(shape):
+        return gym.spaces.Box(-np.inf, np.inf, shape, space.dtype)
+
+    return gym.wrappers.vector.TransformAction(
+        envs,
+        lambda actions: np.clip(actions, space.low, space.high),
+        action_space=unbounded(envs.action_space.shape),
+        single_action_space=unbounded(space.shape),
+    )
 
 
 def obs_normalizer(envs) -> NormalizeObservation | None:

@@ -31,3 +31,16 @@ def test_final_obs_normalised_like_obs_and_next_obs_is_reset():
 def test_unknown_env_id():
     with pytest.raises(ValueError, match="unknown env id"):
         make_vector_env("NoSuchEnv-v9", 1, seed=0)
+
+
+def test_box_actions_are_clipped_to_the_env_bounds():
+    """The env receives each action clipped to its own bounds (read back from MuJoCo's ctrl);
+    the wrapped action space is unbounded, the innermost one keeps the bounds."""
+    envs = make_vector_env("InvertedPendulum-v5", 3, seed=0)
+    bounds = envs.unwrapped.single_action_space
+    assert np.isinf(envs.single_action_space.high).all() and envs.action_space.shape == (3, 1)
+    envs.reset(seed=0)
+    actions = np.array([[5.0], [-7.0], [0.25]], dtype=np.float32)
+    envs.step(actions)
+    ctrl = np.array([e.unwrapped.data.ctrl.copy() for e in envs.unwrapped.envs])
+    np.testing.assert_array_equal(ctrl, [[bounds.high[0]], [bounds.low[0]], [0.25]])
