@@ -6,8 +6,9 @@
     python algos/ppo_crit.py --preset paper --crit   # the paper's Section 5.1 settings
     python algos/ppo_crit.py --resume runs/<run_name> # continue a stopped run from its checkpoint
 
-Actor and critic each own a residual RNN core (crit_core.ResidualRNN); only the actor's core is
-regularized. Training is truncated backprop through time over chunks of ``seq_len`` steps,
+Actor and critic each own a recurrent core (crit_core.ResidualRNN; the critic's is a tanh RNN
+by default, or a feed-forward net without memory with --critic-cell mlp); only the actor's core
+is regularized. Training is truncated backprop through time over chunks of ``seq_len`` steps,
 starting from the hidden states stored during the rollout and zeroing the state wherever an
 episode starts inside a chunk.
 
@@ -121,12 +122,15 @@ class Args:
     hidden_size: int = 512
     """N, the number of recurrent units of the actor's (regularized) core"""
     critic_hidden_size: int | None = 128
-    """units of the critic's core (None: same as hidden_size). The critic is not regularized or
-    studied; 128 units learned InvertedPendulum-v5 as 512 did, at a fraction of the update's cost
-    (benchmarks/README.md, "Cost and speed")"""
-    critic_cell: Literal["residual", "tanh"] = "tanh"
+    """units of the critic's core, or of each layer of the 'mlp' critic (None: same as
+    hidden_size). The critic is not regularized or studied; 128 units learned
+    InvertedPendulum-v5 as 512 did, at a fraction of the update's cost (benchmarks/README.md,
+    "Cost and speed")"""
+    critic_cell: Literal["residual", "tanh", "mlp"] = "tanh"
     """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
-    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/)"""
+    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/).
+    'mlp': a critic without memory (two tanh layers on the current observation), cheaper per
+    update; on partially observed tasks it sees only the current observation"""
     dt: float = 1.0
     """Euler step of the residual core"""
     init: Literal["default", "meanfield", "esn"] = "default"
@@ -247,6 +251,23 @@ def core_settings(args: Args, cell: str) -> dict:
     )
 
 
+class FeedForwardCritic(nn.Module):
+    """``--critic-cell mlp``: a critic without memory, two tanh layers on the current encoded
+    observation (as CleanRL's MLP PPO). The state it carries is empty ([B, 0]), so the rollout
+    and the BPTT chunks store it as they store a core's."""
+
+    hidden_size = 0  # the size of the carried state
+
+    def __init__(self, input_size: int, width: int):
+        super().__init__()
+        self.net = nn.Sequential(
+            layer_init(nn.Linear(input_size, width)), nn.Tanh(), layer_init(nn.Linear(width, width)), nn.Tanh()
+        )
+
+    def forward(self, x):
+        return self.net(x)
+
+
 class Agent(nn.Module):
     def __init__(self, obs_shape, action_space: gym.Space, args: Args):
         super().__init__()
@@ -255,9 +276,12 @@ class Agent(nn.Module):
         self.actor_core = crit_core.ResidualRNN(
             self.encoder.out_dim, args.hidden_size, cell=args.cell, **core_settings(args, args.cell)
         )  # the regularized core
-        self.critic_core = crit_core.ResidualRNN(
-            self.encoder.out_dim, critic_size, cell=args.critic_cell, **core_settings(args, args.critic_cell)
-        )
+        if args.critic_cell == "mlp":
+            self.critic_core = FeedForwardCritic(self.encoder.out_dim, critic_size)
+        else:
+            self.critic_core = crit_core.ResidualRNN(
+                self.encoder.out_dim, critic_size, cell=args.critic_cell, **core_settings(args, args.critic_cell)
+            )
         self.discrete = isinstance(action_space, gym.spaces.Discrete)
         n_out = action_space.n if self.discrete else int(np.prod(action_space.shape))
         self.actor_head = layer_init(nn.Linear(args.hidden_size, n_out), std=0.01)
@@ -277,12 +301,18 @@ class Agent(nn.Module):
             states = torch.tanh(out[2][0] if with_trace else out[2])
         return (states, h, out[2]) if with_trace else (states, h)
 
+    def critic_features(self, x, h_c, starts=None):
+        """The critic's features over a sequence of encoded observations and its last state."""
+        if isinstance(self.critic_core, FeedForwardCritic):
+            return self.critic_core(x), h_c
+        return self.features(self.critic_core, x, h_c, starts)
+
     def run_cores(self, obs, h_a, h_c, starts, with_trace=False):
         """Encoder and both cores over a sequence: (actor features, critic features, last h_a,
         h_c, the actor core's trace if asked, else None)."""
         x = self.encoder(obs)
         actor = self.features(self.actor_core, x, h_a, starts, with_trace=with_trace)
-        s_c, h_c = self.features(self.critic_core, x, h_c, starts)
+        s_c, h_c = self.critic_features(x, h_c, starts)
         return actor[0], s_c, actor[1], h_c, actor[2] if with_trace else None
 
     def dist(self, actor_states):
@@ -469,7 +499,7 @@ def train(args: Args, resume: dict | None = None):
                     )
                     with torch.no_grad():
                         h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
-                        s_final, _ = agent.features(agent.critic_core, agent.encoder(final[None]), h_final)
+                        s_final, _ = agent.critic_features(agent.encoder(final[None]), h_final)
                         reward[idx] += args.gamma * agent.value(s_final[0])
                 rewards[step] = reward
                 ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
@@ -481,7 +511,7 @@ def train(args: Args, resume: dict | None = None):
 
             # GAE (truncations were already bootstrapped into the reward above)
             with torch.no_grad():
-                s_c, _ = agent.features(agent.critic_core, agent.encoder(next_obs[None]), h_c, next_start[None])
+                s_c, _ = agent.critic_features(agent.encoder(next_obs[None]), h_c, next_start[None])
                 next_value = agent.value(s_c[0])
                 advantages = torch.zeros_like(rewards)
                 lastgaelam = 0
@@ -504,7 +534,7 @@ def train(args: Args, resume: dict | None = None):
             b_obs, b_starts, b_actions, b_logprobs, b_adv, b_returns, b_values = map(
                 chunk, (obs_buf, starts, actions, logprobs, advantages, returns, values)
             )
-            b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
+            b_ha0, b_hc0 = h_actor_buf[::L].flatten(0, 1), h_critic_buf[::L].flatten(0, 1)
             b_va0 = None
             if reg.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
                 preact = rollout_preact(agent, obs_buf, h_actor_buf, starts)[0]

@@ -48,3 +48,20 @@ def test_a_self_inhibited_tanh_core_rings():
 
     torch.manual_seed(0)
     assert settle_gap(ResidualRNN(5, 32, cell="tanh", self_weight=-1.0)) > 0.1
+
+
+def test_ppo_mlp_critic_reads_only_the_current_observation():
+    """--critic-cell mlp: the value at a step is the same whatever came before it (no memory),
+    while the default recurrent critic's depends on the history."""
+    module = import_algo("ppo")
+    box = gym.spaces.Box(-np.ones(1, np.float32), np.ones(1, np.float32))
+    torch.manual_seed(0)
+    x = torch.randn(5, 2, 4)
+    other_past = torch.cat([torch.randn(4, 2, 4), x[-1:]])  # another history, the same last obs
+    for cell, memoryless in (("mlp", True), ("tanh", False)):
+        agent = module.Agent((4,), box, module.Args(hidden_size=32, critic_hidden_size=16, critic_cell=cell))
+        h0 = torch.zeros(2, agent.critic_core.hidden_size)
+        with torch.no_grad():
+            v = agent.value(agent.critic_features(x, h0)[0])[-1]
+            v_other = agent.value(agent.critic_features(other_past, h0)[0])[-1]
+        assert torch.equal(v, v_other) == memoryless
