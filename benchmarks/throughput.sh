@@ -2,6 +2,7 @@
 # Steps per second of every algorithm, in side-by-side pairs on the two cores (one thread each),
 # so that both runs of a pair see the same machine (this host's speed drifts over minutes):
 #   1. recurrent PPO (defaults, N = 512) | a feed-forward PPO (benchmarks/ppo_mlp_reference.py)
+#   1m. PPO --critic-cell mlp | the feed-forward PPO;   1c. PPO defaults | PPO --critic-cell mlp
 #   2. PPO vanilla | PPO --crit-mode lyapunov (the global mode's cost); 2c. the same on CartPoleNoVel
 #   3. PPO --crit | VPG --crit
 #   4. VPG vanilla | DDPG --preset cpu
@@ -25,10 +26,15 @@ run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
 big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
-pair() { [[ " ${PAIRS:-1 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
+pair() { [[ " ${PAIRS:-1 1m 1c 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
 if pair 1; then
   run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
 fi
+if pair 1m; then
+  run ppo_mlpcritic "${ppo[@]}" --critic-cell mlp &
+  (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp_1m.log 2>&1); wait
+fi
+if pair 1c; then run ppo_vanilla_1c "${ppo[@]}" & run ppo_mlpcritic_1c "${ppo[@]}" --critic-cell mlp; wait; fi
 if pair 2; then run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait; fi
 if pair 2c; then  # the same on CartPoleNoVel with the study's flags (four Lyapunov calls per update)
   cp=(--env-id cleancrit/CartPoleNoVel-v1 --update-epochs 4 --ent-coef 0.01)
@@ -55,7 +61,7 @@ for d in sorted(glob.glob(f"{sys.argv[1]}/runs/*")):
     tags = acc.Tags()["scalars"]
     last = lambda t: f"{acc.Scalars(t)[-1].value:.1f}" if t in tags else "-"
     print(f"| {os.path.basename(d).split('__')[1]} | {last('charts/SPS')} | {last('charts/SPS_learning')} |")
-if os.path.exists(f"{sys.argv[1]}/ppo_mlp.log"):
-    sps = re.findall(r"SPS (\d+)", open(f"{sys.argv[1]}/ppo_mlp.log").read())
-    print(f"| ppo_mlp_reference | {sps[-1] if sps else 'failed'} | - |")
+for log in sorted(glob.glob(f"{sys.argv[1]}/ppo_mlp.log") + glob.glob(f"{sys.argv[1]}/ppo_mlp_1m.log")):
+    sps = re.findall(r"SPS (\d+)", open(log).read())
+    print(f"| ppo_mlp_reference{os.path.basename(log)[7:-4]} | {sps[-1] if sps else 'failed'} | - |")
 PY
