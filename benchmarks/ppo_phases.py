@@ -48,12 +48,13 @@ def main():
     ppo_crit.validate(args)
     batch = args.num_envs * args.num_steps
 
+    make_vector_env = ppo_crit.make_vector_env
+
     def make_envs(*a, **k):
         envs = make_vector_env(*a, **k)
         envs.step = timed("env step", envs.step)
         return envs
 
-    make_vector_env = ppo_crit.make_vector_env
     ppo_crit.make_vector_env = make_envs
     run_cores = ppo_crit.Agent.run_cores
     ppo_crit.Agent.run_cores = lambda self, *a, **k: timed(
