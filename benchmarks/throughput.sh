@@ -23,16 +23,18 @@ run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
   (cd "$out" && python "$OLDPWD/$script" --threads 1 --no-save-model --checkpoint-every 0 --exp-name "$name" "$@" \
      > "$name.log" 2>&1) || echo "$name failed: $out/$name.log" >&2
 }
+reference() {  # reference LOG: the feed-forward PPO (seed 1) in $out, its log $out/LOG
+  (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > "$1" 2>&1)
+}
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
 big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
 pair() { [[ " ${PAIRS:-1 1m 1c 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
 if pair 1; then
-  run ppo_vanilla "${ppo[@]}" & (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp.log 2>&1); wait
+  run ppo_vanilla "${ppo[@]}" & reference ppo_mlp.log; wait
 fi
 if pair 1m; then
-  run ppo_mlpcritic "${ppo[@]}" --critic-cell mlp &
-  (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > ppo_mlp_1m.log 2>&1); wait
+  run ppo_mlpcritic "${ppo[@]}" --critic-cell mlp & reference ppo_mlp_1m.log; wait
 fi
 if pair 1c; then run ppo_vanilla_1c "${ppo[@]}" & run ppo_mlpcritic_1c "${ppo[@]}" --critic-cell mlp; wait; fi
 if pair 2; then run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait; fi
