@@ -6,11 +6,11 @@
     python algos/ppo_crit.py --preset paper --crit   # the paper's Section 5.1 settings
     python algos/ppo_crit.py --resume runs/<run_name> # continue a stopped run from its checkpoint
 
-Actor and critic each own a recurrent core (crit_core.ResidualRNN; the critic's is a tanh RNN
-by default, or a feed-forward net without memory with --critic-cell mlp); only the actor's core
-is regularized. Training is truncated backprop through time over chunks of ``seq_len`` steps,
-starting from the hidden states stored during the rollout and zeroing the state wherever an
-episode starts inside a chunk.
+The actor owns the recurrent core (crit_core.ResidualRNN), the only one regularized. The critic
+is by default a feed-forward net on the current observation (--critic-cell mlp); --critic-cell
+tanh or residual gives it a recurrent core of its own. Training is truncated backprop through
+time over chunks of ``seq_len`` steps, starting from the hidden states stored during the rollout
+and zeroing the state wherever an episode starts inside a chunk.
 
 Checkpoints (cleancrit/run.py): runs/<run_name>/checkpoint.pt every --checkpoint-every
 updates and at the end, with the networks, optimisers, normalisation statistics, RNG states and
@@ -122,15 +122,14 @@ class Args:
     hidden_size: int = 512
     """N, the number of recurrent units of the actor's (regularized) core"""
     critic_hidden_size: int | None = 128
-    """units of the critic's core, or of each layer of the 'mlp' critic (None: same as
-    hidden_size). The critic is not regularized or studied; 128 units learned
-    InvertedPendulum-v5 as 512 did, at a fraction of the update's cost (benchmarks/README.md,
-    "Cost and speed")"""
-    critic_cell: Literal["residual", "tanh", "mlp"] = "tanh"
-    """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
-    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/).
-    'mlp': a critic without memory (two tanh layers on the current observation), cheaper per
-    update; on partially observed tasks it sees only the current observation"""
+    """units of each layer of the 'mlp' critic, or of a recurrent critic's core (None: same as
+    hidden_size). A 128-unit tanh RNN critic learned InvertedPendulum-v5 as a 512-unit one did,
+    at a fraction of the update's cost (benchmarks/README.md, "Cost and speed")"""
+    critic_cell: Literal["residual", "tanh", "mlp"] = "mlp"
+    """the critic: 'mlp', two tanh layers on the current observation (no memory), or a
+    recurrent core of its own, 'tanh' or 'residual'. The critic is not regularized or studied;
+    the mlp critic learned InvertedPendulum-v5 and CartPoleNoVel (velocities hidden) at least as
+    fast as a tanh RNN one, at a lower cost per update (benchmarks/README.md, "Cost and speed")"""
     dt: float = 1.0
     """Euler step of the residual core"""
     init: Literal["default", "meanfield", "esn"] = "default"

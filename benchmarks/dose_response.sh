@@ -17,8 +17,9 @@
 # eq18_<G> (group G with the literal Eq. 18 gradient); sgd<S> (both lambdas 1, W stepped on
 # the regularizer alone by plain gradient descent with step size S, so the dose is linear in S);
 # lyapunov[T] (the global mode, --crit-mode lyapunov, target T, default 0).
-# Every run keeps the 512-unit critic core the study's first seeds ran with (PPO's default is 128
-# since): pass --critic-hidden-size after the seeds to override.
+# Every run keeps the critic the study's first seeds ran with, a 512-unit tanh RNN (PPO's default
+# is a 128-unit mlp critic since): pass --critic-cell / --critic-hidden-size after the seeds to
+# override.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STEPS=${STEPS:-150000}
@@ -31,7 +32,7 @@ sweep() {  # sweep SEEDS VARIANT SUFFIX [flags to every run...]
   local seeds=$1 variant=$2 suffix=$3; shift 3
   python -m cleancrit.sweep --algos ppo --env-ids "$ENV_ID" --variants "$variant" \
     --seeds "$seeds" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
-    --exp-suffix "_dr${suffix:+_$suffix}${EXP_TAG:-}" -- --critic-hidden-size 512 "$@"
+    --exp-suffix "_dr${suffix:+_$suffix}${EXP_TAG:-}" -- --critic-cell tanh --critic-hidden-size 512 "$@"
 }
 
 group() {  # group NAME SEEDS [extra flags]

@@ -14,7 +14,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUNS_DIR=${RUNS_DIR:-runs}
-# every run keeps the 512-unit critic core the first seeds ran with (PPO's default is 128 since)
+# every run keeps the critic the first seeds ran with, a 512-unit tanh RNN (PPO's default is a
+# 128-unit mlp critic since)
 sweep() {  # sweep SEEDS STEPS SUFFIX VARIANTS... -- FLAGS...
   local seeds=$1 steps=$2 suffix=$3; shift 3
   python -m cleancrit.sweep --algos ppo --env-ids InvertedPendulum-v5 --seeds "$seeds" --total-timesteps "$steps" \
@@ -22,9 +23,9 @@ sweep() {  # sweep SEEDS STEPS SUFFIX VARIANTS... -- FLAGS...
 }
 seeds=${2:-1-3}
 case ${1:-} in
-  paper) sweep "$seeds" "${3:-500000}" _paper ${VARIANTS:-vanilla motif+criticality} -- --preset paper --critic-hidden-size 512 ;;
-  ablations) sweep "$seeds" "${3:-500000}" _paper motif criticality -- --preset paper --critic-hidden-size 512 ;;
-  input_rnn) sweep "$seeds" "${3:-150000}" _dev_input_rnn vanilla -- --critic-hidden-size 512 --input-init rnn ;;
-  no_self_weight) sweep "$seeds" "${3:-150000}" _dev_no_self_weight vanilla -- --critic-hidden-size 512 --self-weight None ;;
+  paper) sweep "$seeds" "${3:-500000}" _paper ${VARIANTS:-vanilla motif+criticality} -- --preset paper --critic-cell tanh --critic-hidden-size 512 ;;
+  ablations) sweep "$seeds" "${3:-500000}" _paper motif criticality -- --preset paper --critic-cell tanh --critic-hidden-size 512 ;;
+  input_rnn) sweep "$seeds" "${3:-150000}" _dev_input_rnn vanilla -- --critic-cell tanh --critic-hidden-size 512 --input-init rnn ;;
+  no_self_weight) sweep "$seeds" "${3:-150000}" _dev_no_self_weight vanilla -- --critic-cell tanh --critic-hidden-size 512 --self-weight None ;;
   *) echo "usage: $0 paper|ablations|input_rnn|no_self_weight [SEEDS] [STEPS]" >&2; exit 2 ;;
 esac

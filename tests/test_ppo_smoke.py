@@ -143,7 +143,8 @@ def test_paper_preset_with_override(tmp_path):
         ["--crit", "--reg-optimizer", "sgd", "--crit-grad", "eq18"],
         ["--crit", "--crit-mode", "lyapunov", "--reg-every", "1"],
         ["--critic-cell", "residual", "--critic-hidden-size", "16"],
-        ["--critic-cell", "mlp", "--max-episode-steps", "20"],  # truncations: bootstrapped by the mlp critic
+        ["--critic-cell", "tanh", "--max-episode-steps", "20"],  # truncations: bootstrapped by a recurrent critic
+        ["--max-episode-steps", "20"],  # truncations: bootstrapped by the default (mlp) critic
     ],
 )
 def test_inits_and_cells_run(tmp_path, extra):

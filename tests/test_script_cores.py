@@ -1,8 +1,8 @@
-"""The cores the five scripts build: a plain tanh core (every critic's, by default) keeps its
-init's diagonal. With w_ii = -1 a tanh unit is h' = tanh(-h + ...), which flips sign every step:
-the state never settles, even under a constant input, and the critic has to read a period-2
-oscillation. The residual actor cores do get the self-weight (w_ii = -1 makes I + dt W's
-diagonal zero)."""
+"""The cores the five scripts build: a plain tanh core (every recurrent critic's, by default;
+PPO's default critic is feed-forward) keeps its init's diagonal. With w_ii = -1 a tanh unit is
+h' = tanh(-h + ...), which flips sign every step: the state never settles, even under a constant
+input, and the critic has to read a period-2 oscillation. The residual actor cores do get the
+self-weight (w_ii = -1 makes I + dt W's diagonal zero)."""
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +24,8 @@ def settle_gap(core, steps=60):
 def built_cores(algo):
     """(the actor's core, the critic's core) as the script builds them, at a small size."""
     module = import_algo(algo)
-    args = module.Args(hidden_size=32, critic_hidden_size=32)
+    tanh_critic = {"critic_cell": "tanh"} if algo == "ppo" else {}  # PPO's default critic has no core
+    args = module.Args(hidden_size=32, critic_hidden_size=32, **tanh_critic)
     box = gym.spaces.Box(-np.ones(1, np.float32), np.ones(1, np.float32))
     torch.manual_seed(0)
     if algo in ("ppo", "vpg"):
@@ -36,7 +37,7 @@ def built_cores(algo):
 @pytest.mark.parametrize("algo", ["ppo", "vpg", "ddpg", "td3", "sac"])
 def test_tanh_critic_core_settles(algo):
     actor_core, critic_core = built_cores(algo)
-    assert critic_core.cell == "tanh"  # the default critic cell
+    assert critic_core.cell == "tanh"  # the default recurrent critic cell
     assert settle_gap(critic_core) < 1e-3
     assert actor_core.cell == "residual"
     assert torch.allclose(actor_core.W.diagonal(), torch.full((32,), -1.0))
@@ -51,8 +52,8 @@ def test_a_self_inhibited_tanh_core_rings():
 
 
 def test_ppo_mlp_critic_reads_only_the_current_observation():
-    """--critic-cell mlp: the value at a step is the same whatever came before it (no memory),
-    while the default recurrent critic's depends on the history."""
+    """--critic-cell mlp (the default): the value at a step is the same whatever came before it
+    (no memory), while a tanh RNN critic's depends on the history."""
     module = import_algo("ppo")
     box = gym.spaces.Box(-np.ones(1, np.float32), np.ones(1, np.float32))
     torch.manual_seed(0)
