@@ -2,7 +2,7 @@
 wrapped around its phases (no copy of its code), and prints seconds per update for each.
 
     python benchmarks/ppo_phases.py                                # vanilla defaults, 10 updates
-    python benchmarks/ppo_phases.py --total-timesteps 40960 --critic-cell mlp
+    python benchmarks/ppo_phases.py --total-timesteps 40960 --critic-cell tanh
 
 Any ppo_crit.py flag may be given. Phases: the vector env's step (with its wrappers), the
 cores' forward in the rollout (no gradient) and in the minibatches, ``loss.backward()``,

@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # Steps per second of every algorithm, in side-by-side pairs on the two cores (one thread each),
 # so that both runs of a pair see the same machine (this host's speed drifts over minutes):
-#   1. recurrent PPO (defaults, N = 512) | a feed-forward PPO (benchmarks/ppo_mlp_reference.py)
-#   1m. PPO --critic-cell mlp | the feed-forward PPO;   1c. PPO defaults | PPO --critic-cell mlp
+#   1. recurrent PPO (defaults: N = 512 actor core, mlp critic) | a feed-forward PPO
+#      (benchmarks/ppo_mlp_reference.py)
+#   1t. PPO --critic-cell tanh (a recurrent critic) | the feed-forward PPO;   1c. PPO defaults | PPO --critic-cell tanh
 #   2. PPO vanilla | PPO --crit-mode lyapunov (the global mode's cost); 2c. the same on CartPoleNoVel
 #   3. PPO --crit | VPG --crit
 #   4. VPG vanilla | DDPG --preset cpu
 #   5. TD3 --preset cpu | SAC --preset cpu      6. the same with --crit
 #   7. TD3 defaults | SAC defaults (N = 512; 200 updates after a 200-step warm-up)
 #   8. DDPG defaults | DDPG defaults --crit
+#   a. not a pair: PPO defaults, PPO --critic-cell tanh and the feed-forward PPO one at a time,
+#      then again in the reverse order (each alone on the machine; only with PAIRS="a")
 # Then the off-policy bound (benchmarks/offpolicy_bound.py) and a table of charts/SPS and, for
 # the off-policy runs, charts/SPS_learning (the rate while learning, without the warm-up).
 # Usage: bash benchmarks/throughput.sh [PPO/VPG steps, default 30720] [off-policy steps, default 10000]
@@ -29,14 +32,19 @@ reference() {  # reference LOG: the feed-forward PPO (seed 1) in $out, its log $
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
 big=(--total-timesteps "${BIG_STEPS:-400}" --learning-starts 200 --eval-every 0 --log-every 20)
-pair() { [[ " ${PAIRS:-1 1m 1c 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
+pair() { [[ " ${PAIRS:-1 1t 1c 2 2c 3 4 5 6 7 8} " == *" $1 "* ]]; }  # PAIRS="1 2": only those pairs
+if [[ " ${PAIRS:-} " == *" a "* ]]; then
+  run ppo_vanilla_alone1 "${ppo[@]}"; run ppo_tanhcritic_alone1 "${ppo[@]}" --critic-cell tanh
+  reference ppo_mlp_alone1.log; reference ppo_mlp_alone2.log
+  run ppo_tanhcritic_alone2 "${ppo[@]}" --critic-cell tanh; run ppo_vanilla_alone2 "${ppo[@]}"
+fi
 if pair 1; then
   run ppo_vanilla "${ppo[@]}" & reference ppo_mlp.log; wait
 fi
-if pair 1m; then
-  run ppo_mlpcritic "${ppo[@]}" --critic-cell mlp & reference ppo_mlp_1m.log; wait
+if pair 1t; then
+  run ppo_tanhcritic "${ppo[@]}" --critic-cell tanh & reference ppo_mlp_1t.log; wait
 fi
-if pair 1c; then run ppo_vanilla_1c "${ppo[@]}" & run ppo_mlpcritic_1c "${ppo[@]}" --critic-cell mlp; wait; fi
+if pair 1c; then run ppo_vanilla_1c "${ppo[@]}" & run ppo_tanhcritic_1c "${ppo[@]}" --critic-cell tanh; wait; fi
 if pair 2; then run ppo_vanilla_2 "${ppo[@]}" & run ppo_lyapunov "${ppo[@]}" --crit --crit-mode lyapunov; wait; fi
 if pair 2c; then  # the same on CartPoleNoVel with the study's flags (four Lyapunov calls per update)
   cp=(--env-id cleancrit/CartPoleNoVel-v1 --update-epochs 4 --ent-coef 0.01)
@@ -63,7 +71,7 @@ for d in sorted(glob.glob(f"{sys.argv[1]}/runs/*")):
     tags = acc.Tags()["scalars"]
     last = lambda t: f"{acc.Scalars(t)[-1].value:.1f}" if t in tags else "-"
     print(f"| {os.path.basename(d).split('__')[1]} | {last('charts/SPS')} | {last('charts/SPS_learning')} |")
-for log in sorted(glob.glob(f"{sys.argv[1]}/ppo_mlp.log") + glob.glob(f"{sys.argv[1]}/ppo_mlp_1m.log")):
+for log in sorted(glob.glob(f"{sys.argv[1]}/ppo_mlp.log") + glob.glob(f"{sys.argv[1]}/ppo_mlp_*.log")):
     sps = re.findall(r"SPS (\d+)", open(log).read())
     print(f"| ppo_mlp_reference{os.path.basename(log)[7:-4]} | {sps[-1] if sps else 'failed'} | - |")
 PY
