@@ -609,7 +609,7 @@ def _random_tangents(B: int, N: int, vectors: int, W: torch.Tensor) -> torch.Ten
 def _tangent_step(W, gate, v, dt, cell, vectors):
     """One Benettin step: J_t v renormalised, and the leading direction's growth."""
     # W v for every trajectory as v^T W^T: one batched product against W expanded as a view
-    # (torch.matmul's bmm path; a broadcast W @ v copies W per trajectory, about 16x slower on a CPU)
+    # (torch.matmul's bmm path; a broadcast W @ v copies W per trajectory, far slower on a CPU)
     Jv = gate.unsqueeze(-1) * (v.transpose(1, 2) @ W.T).transpose(1, 2)  # [B, N, k]
     Jv = v + dt * Jv if cell == "residual" else Jv
     if vectors > 1:

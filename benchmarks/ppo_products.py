@@ -38,11 +38,11 @@ def main():
         us = best_us(lambda h=h: h @ W.T)
         print(f"| {M} | {us:.1f} | {2 * M * N * N / us / 1e3:.1f} |")
     h, d = torch.randn(8, N), torch.randn(8, N)
-    small = torch.randn(256, 256)
+    h_small, W_small = torch.randn(8, 256), torch.randn(256, 256)
     rows = {
         "addmm(d, h, W.T), the forward step": lambda: torch.addmm(d, h, W.T),
         "h @ W, the backward step": lambda: h @ W,
-        "the same product at N = 256": lambda: h[:, :256] @ small.T,
+        "the same product at N = 256": lambda: h_small @ W_small.T,
         "W @ h.T (the transposed form)": lambda: W @ h.T,
         "numpy (its own BLAS)": lambda: h.numpy() @ W.numpy().T,
     }
@@ -58,9 +58,9 @@ def main():
     same = torch.equal(torch.addmm(d, h, W.T), h @ W.T + d)
     print(f"\none addmm equal to the product and then the add, bit for bit: {same}")
 
-    # PPO's parameters at the defaults: actor core (512), critic core (128, tanh), heads, log-std
+    # PPO's parameters with --critic-cell tanh: actor core (512), critic core (128), heads, log-std
     shapes = [(512, 512), (512, 4), (512,), (128, 128), (128, 4), (128,), (1, 512), (1,), (1, 128), (1,), (1, 1)]
-    print("\n| Adam step, PPO's 11 parameter tensors | us |\n|-|-|")
+    print("\n| Adam step, PPO's 11 parameter tensors (--critic-cell tanh) | us |\n|-|-|")
     for label, sizes in (("PPO's shapes", shapes), ("one element each (the per-op overhead)", [(1,)] * len(shapes))):
         for kind in ("foreach", "fused"):
             params = [torch.nn.Parameter(torch.randn(s)) for s in sizes]
