@@ -333,10 +333,12 @@ class CritConfig:
 
     crit: bool = False
     """turn the regularizer on (--crit-mode motif: both terms, with the lambdas below)"""
-    crit_mode: Literal["motif", "lyapunov"] = "motif"
+    crit_mode: Literal["motif", "lyapunov", "mutual"] = "motif"
     """'motif': the paper's regularizer (lambda_motif L_motif + lambda_crit L_crit). 'lyapunov':
     lambda_lyap (lambda_max - lyap_target)^2, lambda_max the actor core's largest Lyapunov
-    exponent estimated differentiably along the minibatch's own trajectories (docs/METHOD.md §7)"""
+    exponent estimated differentiably along the minibatch's own trajectories (docs/METHOD.md §7).
+    'mutual': a control, lambda_mutual * mean |w_ij w_ji| over i != j, which only prunes mutual
+    pairs (no motifs, no criticality; docs/METHOD.md §8)"""
     lambda_motif: float = 30.0
     """weight of L_motif (0 = criticality-only ablation). L_motif's gradient per weight is tiny
     (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a lambda near 1
@@ -372,15 +374,18 @@ class CritConfig:
     """target of the largest Lyapunov exponent (0: the edge of chaos; negative: ordered side)"""
     lyap_vectors: int = 1
     """tangent vectors of the estimate (more than one: renormalised by QR)"""
+    lambda_mutual: float = 1.0
+    """weight of the mutual-pair penalty (--crit-mode mutual)"""
 
 
 def variant_name(cfg: CritConfig, init: str = "default") -> str:
     """The run's variant, the one name every tool uses (config.json, default exp names, sweeps,
     reports): 'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations),
-    or 'lyapunov' (the global mode); a core ``init`` other than 'default' is appended
+    'lyapunov' (the global mode) or 'mutual' (the mutual-pair control); a core ``init`` other than 'default' is appended
     ('esn', 'motif+criticality+esn')."""
-    if cfg.crit and cfg.crit_mode == "lyapunov":
-        variant = "lyapunov" if cfg.lambda_lyap else "vanilla"
+    if cfg.crit and cfg.crit_mode != "motif":
+        weight = cfg.lambda_lyap if cfg.crit_mode == "lyapunov" else cfg.lambda_mutual
+        variant = cfg.crit_mode if weight else "vanilla"
     elif not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
         variant = "vanilla"
     else:
@@ -412,6 +417,8 @@ def validate_config(cfg: CritConfig) -> None:
         raise ValueError("--crit-mode lyapunov adds its term to the RL loss: it needs --reg-optimizer shared")
     if cfg.lambda_lyap < 0 or cfg.lyap_vectors < 1:
         raise ValueError("lambda_lyap must be >= 0 and lyap_vectors >= 1")
+    if cfg.lambda_mutual < 0:
+        raise ValueError(f"lambda_mutual must be >= 0, got {cfg.lambda_mutual}")
 
 
 def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
@@ -427,7 +434,10 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     props = _proportions_from_counts(counts, W.shape[0])
     l_motif = ((props - cfg.motif_target) ** 2).sum()
     l_crit, cri = _crit_from_terms(W, motif_weights, cfg.crit_grad)
-    loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
+    if cfg.crit_mode == "mutual":
+        loss = scale * cfg.lambda_mutual * mutual_pair_penalty(W)
+    else:
+        loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
     stats = {
         "proportions": props.detach(),
         "counts": counts.detach(),
@@ -438,8 +448,17 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     return loss, stats
 
 
+def mutual_pair_penalty(W: torch.Tensor) -> torch.Tensor:
+    """mean |w_ij w_ji| over i != j: a control for Eq. 18 read literally, which lowers its loss
+    mostly by deleting mutual pairs. This penalty prunes them too (a weight whose partner is
+    zero feels no pull), with no motif count and no Theorem-2 identity in it."""
+    N = W.shape[0]
+    off_diag = 1.0 - torch.eye(N, dtype=W.dtype, device=W.device)
+    return (W * W.T * off_diag).abs().sum() / (N * (N - 1))
+
+
 REG_OPTIMIZERS = ("shared", "separate", "sgd")
-CRIT_MODES = ("motif", "lyapunov")
+CRIT_MODES = ("motif", "lyapunov", "mutual")
 PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
 """The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
 init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md §6)."""

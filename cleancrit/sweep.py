@@ -58,9 +58,12 @@ VARIANT_FLAGS = {
     "motif": ["--crit", "--lambda-crit", "0"],
     "criticality": ["--crit", "--lambda-motif", "0"],
     "motif+criticality": ["--crit"],
+    "eq18": ["--crit", "--crit-grad", "eq18"],
+    "criticality_eq18": ["--crit", "--lambda-motif", "0", "--crit-grad", "eq18"],
     "esn": ["--init", "esn"],
     "meanfield": ["--init", "meanfield"],
     "lyapunov": ["--crit", "--crit-mode", "lyapunov"],
+    "mutual": ["--crit", "--crit-mode", "mutual"],
 }
 STDERR_TAIL_LINES = 15
 
@@ -72,7 +75,8 @@ class Args:
     env_ids: tuple[str, ...] = ("InvertedPendulum-v5",)
     """environment ids, e.g. Hopper-v5 cleancrit/HalfCheetah-V-v5"""
     variants: tuple[str, ...] = ("vanilla", "motif+criticality")
-    """vanilla, motif, criticality, motif+criticality, esn, meanfield"""
+    """vanilla, motif, criticality, motif+criticality, eq18 (both terms, --crit-grad eq18),
+    criticality_eq18, esn, meanfield, lyapunov, mutual (the mutual-pair control)"""
     seeds: str = "1-5"
     """seeds: a range '1-20', a list '1,3,5', or both '1-5,10'"""
     total_timesteps: int | None = None
