@@ -340,9 +340,7 @@ class CritConfig:
     'mutual': a control, lambda_mutual * mean |w_ij w_ji| over i != j, which only prunes mutual
     pairs (no motifs, no criticality; docs/METHOD.md §8)"""
     lambda_motif: float = 30.0
-    """weight of L_motif (0 = criticality-only ablation). L_motif's gradient per weight is tiny
-    (about 3e-6 at N = 512: each weight sits in ~N of the C(N,3) triads), so a lambda near 1
-    leaves the proportions where they started; 30 reaches the target in a PPO run"""
+    """weight of L_motif (0 = criticality-only ablation)"""
     lambda_crit: float = 10.0
     """weight of L_crit (0 = motif-only ablation)"""
     motif_target: float = 0.1
@@ -356,10 +354,8 @@ class CritConfig:
     the violation and the motif weights); 'values' is the mean violation over motifs with the
     motif weights held constant (moves weight values only). docs/METHOD.md compares them"""
     reg_every: int = 10
-    """apply the regularizer every k-th RL optimiser step with its weight scaled by k (lazy
-    regularization; k = 1 is exactly Algorithm 1). It depends on W only, not on the batch, and
-    one call (four N x N products and their backward) costs several recurrent minibatches'
-    worth at N = 512 on a CPU. Each algorithm sets its own default"""
+    """apply the regularizer every k-th RL optimiser step with its weight scaled by k (k = 1 is
+    Algorithm 1; each algorithm sets its own default)"""
     reg_optimizer: Literal["shared", "separate", "sgd"] = "shared"
     """how the regularizer moves W. 'shared': its gradient joins the RL gradient in the RL
     optimiser's Adam step (Algorithm 1); Adam normalises each weight's step, so where the
@@ -381,13 +377,16 @@ class CritConfig:
 def variant_name(cfg: CritConfig, init: str = "default") -> str:
     """The run's variant, the one name every tool uses (config.json, default exp names, sweeps,
     reports): 'vanilla', 'motif', 'criticality' or 'motif+criticality' (the paper's ablations),
-    'lyapunov' (the global mode) or 'mutual' (the mutual-pair control); a core ``init`` other than 'default' is appended
-    ('esn', 'motif+criticality+esn')."""
+    'eq18' or 'criticality_eq18' (the same with ``crit_grad='eq18'``), 'lyapunov' (the global
+    mode) or 'mutual' (the mutual-pair control); a core ``init`` other than 'default' is
+    appended ('esn', 'motif+criticality+esn')."""
     if cfg.crit and cfg.crit_mode != "motif":
         weight = cfg.lambda_lyap if cfg.crit_mode == "lyapunov" else cfg.lambda_mutual
         variant = cfg.crit_mode if weight else "vanilla"
     elif not cfg.crit or (cfg.lambda_motif == 0 and cfg.lambda_crit == 0):
         variant = "vanilla"
+    elif cfg.crit_grad == "eq18" and cfg.lambda_crit:  # Eq. 18 read literally
+        variant = "eq18" if cfg.lambda_motif else "criticality_eq18"
     else:
         variant = "+".join(n for n, lam in (("motif", cfg.lambda_motif), ("criticality", cfg.lambda_crit)) if lam)
     if init == "default":

@@ -123,13 +123,10 @@ class Args:
     """N, the number of recurrent units of the actor's (regularized) core"""
     critic_hidden_size: int | None = 128
     """units of each layer of the 'mlp' critic, or of a recurrent critic's core (None: same as
-    hidden_size). A 128-unit tanh RNN critic learned InvertedPendulum-v5 as a 512-unit one did,
-    at a fraction of the update's cost (benchmarks/README.md, "Cost and speed")"""
+    hidden_size)"""
     critic_cell: Literal["residual", "tanh", "mlp"] = "mlp"
-    """the critic: 'mlp', two tanh layers on the current observation (no memory), or a
-    recurrent core of its own, 'tanh' or 'residual'. The critic is not regularized or studied;
-    the mlp critic learned InvertedPendulum-v5 and CartPoleNoVel (velocities hidden) at least as
-    fast as a tanh RNN one, at a lower cost per update (benchmarks/README.md, "Cost and speed")"""
+    """the critic: 'mlp', two tanh layers on the current observation (no memory), or a recurrent
+    core of its own, 'tanh' or 'residual'; never regularized"""
     dt: float = 1.0
     """Euler step of the residual core"""
     init: Literal["default", "meanfield", "esn"] = "default"
@@ -137,11 +134,8 @@ class Args:
     cell: Literal["residual", "tanh"] = "residual"
     """'residual' (the paper's) or a plain tanh RNN for comparison"""
     self_weight: float | None = -1.0
-    """W's diagonal w_ii of every residual core starts at this value (None: keep the init's).
-    Theorem 2 assumes w_ii < 0; with PyTorch's init alone the residual state drifts
-    (rho(I + W) ~ 1.59) and PPO barely learns. Plain tanh cores keep the init's diagonal: there
-    w_ii = -1 makes each unit's state flip sign every step (h' ~ tanh(-h + ...)), a ringing
-    that slowed their learning"""
+    """W's diagonal w_ii of every residual core at the start (None: the init's); Theorem 2
+    assumes w_ii < 0. Plain tanh cores keep the init's diagonal"""
     readout: Literal["state", "update"] = "state"
     """what the heads read: the state h[t], or the bounded update tanh(W h + U x + b)"""
     input_init: Literal["fan_in", "rnn"] = "fan_in"
@@ -154,8 +148,7 @@ class Args:
     reg: tyro.conf.OmitArgPrefixes[crit_core.CritConfig] = field(
         default_factory=lambda: crit_core.CritConfig(reg_every=40)
     )
-    """criticality regularizer; reg_every counts minibatches (40: 4 calls per update of 160
-    minibatches)"""
+    """criticality regularizer; reg_every counts minibatches"""
     diag_every: int = 10
     """full crit/ diagnostics (spectra, Lyapunov exponent) every this many updates"""
 

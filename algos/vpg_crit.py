@@ -117,8 +117,7 @@ class Args:
     critic_hidden_size: int | None = None
     """units of the critic's core (None: same as hidden_size)"""
     critic_cell: Literal["residual", "tanh"] = "tanh"
-    """the critic core's cell. The critic is not regularized or studied; a tanh RNN critic
-    learned InvertedPendulum-v5 faster than a residual one in our runs (see benchmarks/)"""
+    """the critic core's cell (never regularized)"""
     dt: float = 1.0
     """Euler step of the residual core"""
     init: Literal["default", "meanfield", "esn"] = "default"
@@ -126,11 +125,8 @@ class Args:
     cell: Literal["residual", "tanh"] = "residual"
     """'residual' (the paper's) or a plain tanh RNN for comparison"""
     self_weight: float | None = -1.0
-    """W's diagonal w_ii of every residual core starts at this value (None: keep the init's).
-    Theorem 2 assumes w_ii < 0; with PyTorch's init alone the residual state drifts
-    (rho(I + W) ~ 1.59) and PPO barely learns. Plain tanh cores keep the init's diagonal: there
-    w_ii = -1 makes each unit's state flip sign every step (h' ~ tanh(-h + ...)), a ringing
-    that slowed their learning"""
+    """W's diagonal w_ii of every residual core at the start (None: the init's); Theorem 2
+    assumes w_ii < 0. Plain tanh cores keep the init's diagonal"""
     input_init: Literal["fan_in", "rnn"] = "fan_in"
     """the cores' input weights U: 'fan_in' U(-1/sqrt(obs dim), +) as nn.Linear's, or 'rnn',
     PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""

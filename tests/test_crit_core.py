@@ -253,6 +253,10 @@ def test_variant_names():
     assert cc.variant_name(cc.CritConfig(crit=True)) == "motif+criticality"
     assert cc.variant_name(cc.CritConfig(crit=True, lambda_crit=0)) == "motif"
     assert cc.variant_name(cc.CritConfig(crit=True, lambda_motif=0)) == "criticality"
+    assert cc.variant_name(cc.CritConfig(crit=True, crit_grad="eq18")) == "eq18"
+    assert cc.variant_name(cc.CritConfig(crit=True, crit_grad="eq18", lambda_motif=0)) == "criticality_eq18"
+    assert cc.variant_name(cc.CritConfig(crit=True, crit_grad="eq18", lambda_crit=0)) == "motif"
+    assert cc.variant_name(cc.CritConfig(crit=True, crit_mode="mutual")) == "mutual"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -647,3 +651,19 @@ def test_unroll_backward_matches_autograd_through_the_loop(cell):
     assert torch.autograd.gradcheck(
         lambda d, h, w: cc._Unroll.apply(d, h, w, keep, 0.5, cell == "residual"), (drive, h0, W)
     )
+
+
+def test_mutual_pair_penalty_against_a_loop_over_pairs():
+    W = random_weights(9, 0.4, seed=3)
+    brute = sum(abs(W[i, j] * W[j, i]) for i in range(9) for j in range(9) if i != j) / (9 * 8)
+    assert cc.mutual_pair_penalty(W).item() == pytest.approx(brute.item(), rel=1e-12)
+    # it prunes mutual pairs only: a weight whose partner is zero feels no pull
+    W = W.triu(1) + torch.diag(torch.full((9,), -1.0, dtype=W.dtype))
+    W[2, 1] = 0.3  # one mutual pair, (1, 2)
+    W.requires_grad_(True)
+    cfg = cc.CritConfig(crit=True, crit_mode="mutual", lambda_mutual=2.0)
+    cc.regularizer(W, cfg, scale=3.0)[0].backward()
+    moved = torch.nonzero(W.grad).tolist()
+    assert sorted(moved) == [[1, 2], [2, 1]]
+    # the pair appears twice in the mean over ordered pairs (i, j) and (j, i)
+    assert W.grad[1, 2].item() == pytest.approx(3.0 * 2.0 * 2 * 0.3 * math.copysign(1, W[1, 2].item()) / 72)

@@ -1,0 +1,70 @@
+"""Statistics over seeds, shared by the report and the benchmark tools.
+
+    from cleancrit import stats
+    stats.t_interval([52e3, 47e3, 61e3])          # (mean, half-width of the 95% t-interval)
+    stats.paired_comparison(vanilla, variant)      # seed by seed: Wilcoxon signed-rank test and
+                                                   # the 95% interval of the median difference
+
+Seeds are samples, not replicas: a t-interval says where the mean over seeds lies; the paired
+comparison asks whether, seed for seed, one variant differs from another, without assuming the
+differences are normal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.stats
+
+
+def t_interval(values, confidence: float = 0.95) -> tuple[float, float]:
+    """(mean, half-width) of the t-interval over the finite values; half-width NaN below two."""
+    values = np.asarray([v for v in values if v is not None and np.isfinite(v)], dtype=float)
+    if not len(values):
+        return math.nan, math.nan
+    if len(values) < 2:
+        return float(values.mean()), math.nan
+    sem = values.std(ddof=1) / math.sqrt(len(values))
+    return float(values.mean()), float(scipy.stats.t.ppf(0.5 + confidence / 2, len(values) - 1) * sem)
+
+
+def signed_rank_null(n: int) -> np.ndarray:
+    """counts[s]: how many of the 2^n sign patterns give the signed-rank statistic T+ = s, for n
+    differences without ties or zeros (T+ = the sum of the ranks of the positive ones)."""
+    counts = np.zeros(n * (n + 1) // 2 + 1)
+    counts[0] = 1.0
+    for rank in range(1, n + 1):  # each rank is either in the positive set or not
+        counts[rank:] = counts[rank:] + counts[:-rank].copy()
+    return counts
+
+
+def signed_rank_critical_value(n: int, alpha: float = 0.05) -> int | None:
+    """The largest c with P(T+ <= c) <= alpha / 2 (the two-sided table value); None when even
+    c = 0 is too likely (n <= 5 at alpha 0.05)."""
+    cdf = np.cumsum(signed_rank_null(n)) / 2.0**n
+    below = np.flatnonzero(cdf <= alpha / 2)
+    return int(below[-1]) if len(below) else None
+
+
+def paired_comparison(baseline, variant, alpha: float = 0.05) -> dict:
+    """Seed-by-seed differences d = variant - baseline (pairs with a missing value dropped).
+
+    Returns n, the number of pairs with d < 0 and d > 0, the Hodges-Lehmann estimate of the
+    median difference (the median of the Walsh averages (d_i + d_j) / 2, i <= j), its
+    distribution-free 1 - alpha interval (the Walsh averages at the signed-rank critical value
+    from either end; None for fewer than six pairs) and the two-sided p-value of the Wilcoxon
+    signed-rank test (scipy: exact without ties, zero differences dropped; None when all are 0)."""
+    b, v = np.asarray(baseline, dtype=float), np.asarray(variant, dtype=float)
+    keep = np.isfinite(b) & np.isfinite(v)
+    d = v[keep] - b[keep]
+    n = len(d)
+    out = {"n": n, "below": int((d < 0).sum()), "above": int((d > 0).sum())}
+    if not n:
+        return out | {"median_diff": None, "low": None, "high": None, "p": None}
+    i, j = np.triu_indices(n)
+    walsh = np.sort((d[i] + d[j]) / 2.0)
+    c = signed_rank_critical_value(n, alpha)
+    low, high = (None, None) if c is None else (float(walsh[c]), float(walsh[len(walsh) - 1 - c]))
+    p = None if not np.any(d) else float(scipy.stats.wilcoxon(d).pvalue)
+    return out | {"median_diff": float(np.median(walsh)), "low": low, "high": high, "p": p}

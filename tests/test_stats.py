@@ -1,0 +1,52 @@
+"""cleancrit.stats against brute force and textbook tables."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from cleancrit import stats
+
+
+def test_t_interval_matches_the_t_table():
+    mean, half = stats.t_interval([1.0, 2.0, 3.0, float("nan")])
+    assert mean == 2.0
+    assert half == pytest.approx(4.303 / math.sqrt(3), rel=1e-3)  # t(0.975, 2) = 4.303, s = 1
+    assert math.isnan(stats.t_interval([5.0])[1])
+
+
+def test_signed_rank_null_counts_every_sign_pattern():
+    n = 7
+    brute = np.zeros(n * (n + 1) // 2 + 1)
+    for signs in itertools.product((0, 1), repeat=n):
+        brute[sum(r for r, s in zip(range(1, n + 1), signs) if s)] += 1
+    assert np.array_equal(stats.signed_rank_null(n), brute)
+
+
+@pytest.mark.parametrize("n, table", [(5, None), (6, 0), (8, 3), (10, 8), (15, 25), (20, 52)])
+def test_signed_rank_critical_values_match_the_published_table(n, table):
+    assert stats.signed_rank_critical_value(n) == table  # two-sided, alpha = 0.05
+
+
+def test_paired_comparison_by_hand():
+    baseline = np.array([50.0, 49.0, 51.0, 48.0, 52.0, 50.5, 47.0, 53.0, 49.5, 51.5, np.nan])
+    diffs = np.array([-3.0, -1.0, -4.5, 2.0, -2.5, -0.5, -6.0, 1.5, -3.5, -2.2, 0.0])
+    result = stats.paired_comparison(baseline, baseline + diffs)
+    d = diffs[:10]  # the last pair has a missing value
+    walsh = sorted((d[i] + d[j]) / 2 for i in range(10) for j in range(i, 10))
+    assert (result["n"], result["below"], result["above"]) == (10, 8, 2)
+    assert result["median_diff"] == pytest.approx(np.median(walsh))
+    assert (result["low"], result["high"]) == (pytest.approx(walsh[8]), pytest.approx(walsh[46]))  # 9th, 47th
+    ranks = np.argsort(np.argsort(np.abs(d))) + 1
+    t_plus = ranks[d > 0].sum()
+    patterns = [sum(r for r, s in zip(range(1, 11), signs) if s) for signs in itertools.product((0, 1), repeat=10)]
+    exact = 2 * min(np.mean(np.array(patterns) <= t_plus), np.mean(np.array(patterns) >= t_plus))
+    assert result["p"] == pytest.approx(exact)
+
+
+def test_paired_comparison_with_too_few_pairs_has_no_interval():
+    result = stats.paired_comparison([1.0, 2.0, 3.0], [2.0, 2.5, 4.0])
+    assert (
+        result["low"] is None and result["high"] is None and result["median_diff"] == pytest.approx(0.875)
+    )  # Walsh .5 .75 .75 1 1 1
