@@ -148,7 +148,7 @@ class _Unroll(torch.autograd.Function):
     """The core's loop as one autograd node: the same forward ops (same values), and a
     hand-written backward through time that forms W's gradient as one [N, T B] x [T B, N]
     product instead of T thin ones and skips autograd's per-op bookkeeping (the time is in
-    benchmarks/README.md, "Cost and speed"). Its gradients equal autograd's through the plain
+    benchmarks/results/speed.md). Its gradients equal autograd's through the plain
     loop up to float rounding (summation order; tests/test_crit_core.py). ResidualRNN.forward
     uses it whenever gradients are needed and no pre-activations are asked for; with ``trace``
     it also returns the trace (pre-activations, the state each step started from), without

@@ -11,7 +11,7 @@
 #       --baseline ppo_vanilla_eq18lead --include "*_eq18lead"   # the paired tables
 #
 # The mutual-pair control (--crit-mode mutual) uses --lambda-mutual 500: at the core's init its
-# gradient's off-diagonal norm matches the default eq18 regularizer's (benchmarks/README.md).
+# gradient's off-diagonal norm matches the default eq18 regularizer's (benchmarks/results/eq18.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export SEEDS=${SEEDS:-1-10} RUNS_DIR=${RUNS_DIR:-runs}

@@ -7,7 +7,7 @@
 #   bash benchmarks/memory_cartpole.sh 200000 [critic]
 # Both use 4 epochs per rollout and an entropy bonus of 0.01 (CleanRL's CartPole settings):
 # with 10 epochs and no bonus the recurrent agent oscillated between 250 and 480 and seed 2
-# never held 475 (see benchmarks/README.md). 4 minibatches per epoch: the default when the
+# never held 475 (see benchmarks/results/ppo_learning.md). 4 minibatches per epoch: the default when the
 # table was measured (it is 16 now).
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -7,7 +7,7 @@ with paired Wilcoxon signed-rank tests and 95% intervals of the median differenc
 Runs are read by cleancrit.report (its steps-to-score and return-at-step); statistics come from
 cleancrit.stats. A seed that never reaches the score counts as the run's length in the paired
 steps test (a lower bound, so the test can only understate how much slower it was) and is
-marked with >=. lambda_max and |h| are crit/lyapunov_max and crit/hidden_rms: their mean over
+marked with >=. lambda_max and rms h are crit/lyapunov_max and crit/hidden_rms: their mean over
 the second half of training and their last value.
 """
 
@@ -108,7 +108,7 @@ def compare(base: dict[int, SeedRow], other: dict[int, SeedRow], name: str, args
         f"### {name} against {args.baseline} ({args.env_id}, seeds {', '.join(map(str, seeds))})",
         "",
         f"| seed | steps to {args.threshold:g}, base / variant | final mean-{args.window}, base / variant | "
-        "lambda_max 2nd half, base / variant | |h| rms 2nd half, base / variant | p4 / p9 at the end (variant) | "
+        "lambda_max 2nd half, base / variant | rms h 2nd half, base / variant | p4 / p9 at the end, base; variant | "
         "train s, base / variant |",
         "|---|---|---|---|---|---|---|",
     ]
@@ -117,7 +117,7 @@ def compare(base: dict[int, SeedRow], other: dict[int, SeedRow], name: str, args
         lines.append(
             f"| {s} | {steps_cell(b)} / {steps_cell(v)} | {b.final:.0f} / {v.final:.0f} | "
             f"{b.lyap_half:+.3f} / {v.lyap_half:+.3f} | {b.h_half:.3f} / {v.h_half:.3f} | "
-            f"{v.p4:.4f} / {v.p9:.4f} | {b.seconds:.0f} / {v.seconds:.0f} |"
+            f"{b.p4:.4f} / {b.p9:.4f}; {v.p4:.4f} / {v.p9:.4f} | {b.seconds:.0f} / {v.seconds:.0f} |"
         )
     B, V = [base[s] for s in seeds], [other[s] for s in seeds]
     reached = lambda rows: sum(np.isfinite(r.steps) for r in rows)  # noqa: E731
@@ -128,7 +128,7 @@ def compare(base: dict[int, SeedRow], other: dict[int, SeedRow], name: str, args
         f"Means +- 95% t-interval, base / variant: steps (reached) {interval([r.steps for r in B], 1, 1e3)}k / "
         f"{interval([r.steps for r in V], 1, 1e3)}k; final {interval([r.final for r in B])} / "
         f"{interval([r.final for r in V])}; lambda_max 2nd half {interval([r.lyap_half for r in B], 3)} / "
-        f"{interval([r.lyap_half for r in V], 3)}; |h| 2nd half {interval([r.h_half for r in B], 3)} / "
+        f"{interval([r.lyap_half for r in V], 3)}; rms h 2nd half {interval([r.h_half for r in B], 3)} / "
         f"{interval([r.h_half for r in V], 3)}; train s {interval([r.seconds for r in B])} / "
         f"{interval([r.seconds for r in V])}.",
         "",
@@ -137,7 +137,7 @@ def compare(base: dict[int, SeedRow], other: dict[int, SeedRow], name: str, args
         paired_line(f"steps to {args.threshold:g} (unreached = run length)", censored(B), censored(V)),
         paired_line(f"final mean-{args.window}", [r.final for r in B], [r.final for r in V]),
         paired_line("lambda_max, 2nd half", [r.lyap_half for r in B], [r.lyap_half for r in V], 3),
-        paired_line("|h| rms, 2nd half", [r.h_half for r in B], [r.h_half for r in V], 3),
+        paired_line("rms h, 2nd half", [r.h_half for r in B], [r.h_half for r in V], 3),
         "",
     ]
     return lines

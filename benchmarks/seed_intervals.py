@@ -1,7 +1,7 @@
 """Per group of seeds: steps to a score and final return with 95% t-intervals, and the largest
 Lyapunov exponent over the second half of training. Seeds come from runs/ and from a CSV of
 seeds measured earlier whose run directories are no longer on this disk (the tables of
-benchmarks/README.md, `benchmarks/recorded_seeds.csv`); a run on disk replaces its CSV row.
+benchmarks/results/, `benchmarks/recorded_seeds.csv`); a run on disk replaces its CSV row.
 
     python benchmarks/seed_intervals.py --pattern "runs/InvertedPendulum-v5__ppo_*_dr*" --threshold 900
     python benchmarks/seed_intervals.py --pattern "runs/cleancrit-CartPoleNoVel*" --threshold 475 \
@@ -51,7 +51,7 @@ class Args:
     """also print one row per seed"""
     record: bool = False
     """append the finished runs on disk that the CSV lacks to it (run directories do not outlive
-    a machine; the CSV keeps their numbers beside benchmarks/README.md's tables)"""
+    a machine; the CSV keeps their numbers beside benchmarks/results/' tables)"""
 
 
 @dataclasses.dataclass
