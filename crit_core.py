@@ -1,6 +1,7 @@
 """crit_core: the criticality regularizer for recurrent policies, in one file.
 
-The method (Wang et al., "critical-state recurrent policies"; every equation and choice in docs/METHOD.md):
+The method (Wang et al., "critical-state recurrent policies"; every equation and choice in docs/METHOD.md),
+in reading order:
 
 1. The policy's memory is a residual RNN, an Euler step of dh/dt = tanh(W h + U x + b):
        h[t+1] = h[t] + dt * tanh(W h[t] + U x[t+1] + b)
@@ -13,11 +14,15 @@ The method (Wang et al., "critical-state recurrent policies"; every equation and
 3. Theorem 2: with negative self-weights, the 2x2 block of a mutual pair is at the edge of
    stability exactly when ``w_ij w_ji = w_ii w_jj``. ``criticality_loss`` is the squared
    violation of that identity, weighted by how many critical motifs each pair sits in.
-4. Diagnostics: proportions, losses, the mean violation, spectra of W and of the residual
-   map's Jacobian ``I + dt W``, the largest Lyapunov exponent along real trajectories, the
-   hidden-state size, and the Fig. 5 scatter of ``w_ij w_ji`` against ``w_ii w_jj``.
+4. Algorithm 1: ``CritConfig`` (every setting a CLI flag), ``regularizer_loss`` (the term added
+   to the RL loss) and ``Regularizer`` (how a training loop applies it, with its optimiser).
+5. The global mode (``--crit-mode lyapunov``): the largest Lyapunov exponent of the whole core,
+   estimated differentiably along real trajectories, pushed to a target.
+6. The speed path: the core's loop as one autograd node with a hand-written backward.
 
-Only torch is needed, so this file can be copied into any codebase.
+The diagnostics that are not a loss (spectra, the exponent in float64, the Fig. 5 scatter) are
+in ``cleancrit/diagnostics.py``. Only torch is needed, so this file can be copied into any
+codebase.
 """
 
 from __future__ import annotations
@@ -35,6 +40,9 @@ MOTIF_IDS = (4, 5, 9, 10)
 INITS = ("default", "meanfield", "esn")
 CELLS = ("residual", "tanh")
 INPUT_INITS = ("fan_in", "rnn")
+CRIT_GRADS = ("values", "eq18")
+CRIT_MODES = ("motif", "lyapunov", "mutual")
+REG_OPTIMIZERS = ("shared", "separate", "sgd")
 
 
 # --------------------------------------------------------------------------------------
@@ -144,63 +152,6 @@ class ResidualRNN(nn.Module):
         return out + (torch.stack(preacts),) if return_preact else out
 
 
-class _Unroll(torch.autograd.Function):
-    """The core's loop as one autograd node: the same forward ops (same values), and a
-    hand-written backward through time that forms W's gradient as one [N, T B] x [T B, N]
-    product instead of T thin ones and skips autograd's per-op bookkeeping (the time is in
-    benchmarks/results/speed.md). Its gradients equal autograd's through the plain
-    loop up to float rounding (summation order; tests/test_crit_core.py). ResidualRNN.forward
-    uses it whenever gradients are needed and no pre-activations are asked for; with ``trace``
-    it also returns the trace (pre-activations, the state each step started from), without
-    gradient, as Regularizer.lyapunov_loss reads it."""
-
-    @staticmethod
-    def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
-        # Outputs go into preallocated [T, B, N] buffers, stepped through as views. A state is
-        # masked only at steps where some sequence resets (keep != 1; one host sync to find
-        # them): multiplying by 1 is the identity, so skipping it changes no value, and most
-        # steps have no reset. The states each step started from are formed after the loop in
-        # two bulk ops, not T copies.
-        W_T, T = W.T, drive.shape[0]
-        masked = [False] * T if keep is None else (keep != 1).flatten(1).any(1).tolist()
-        gates = drive.new_empty((T,) + h.shape)
-        states = torch.empty_like(gates) if residual else gates  # tanh cell: the state is the gate
-        preacts = torch.empty_like(gates) if trace else None
-        h0, a = h, None
-        for t, (drive_t, gate_t, state_t) in enumerate(zip(drive.unbind(), gates.unbind(), states.unbind())):
-            if masked[t]:
-                h = h * keep[t]
-            a = torch.addmm(drive_t, h, W_T, out=preacts[t] if trace else a)
-            torch.tanh(a, out=gate_t)
-            h = torch.add(h, gate_t, alpha=dt, out=state_t) if residual else state_t
-        prevs = torch.cat((h0.unsqueeze(0), states[:-1]))
-        if any(masked):
-            prevs = prevs * keep
-        ctx.save_for_backward(prevs, gates, W, keep)
-        ctx.dt, ctx.residual, ctx.masked = dt, residual, masked
-        if not trace:
-            return states
-        ctx.mark_non_differentiable(preacts, prevs)
-        return states, preacts, prevs
-
-    @staticmethod
-    def backward(ctx, grad_states, *_trace_grads):
-        prevs, gates, W, keep = ctx.saved_tensors
-        # dL/da_t = dL/dh_t * dt (1 - tanh(a_t)^2) (dt = 1 for the tanh cell)
-        slope = (1.0 - gates**2) * (ctx.dt if ctx.residual else 1.0)
-        grad_pre, g = torch.empty_like(gates), torch.zeros_like(prevs[0])
-        views = list(zip(grad_states.unbind(), slope.unbind(), grad_pre.unbind()))
-        for t in range(len(views) - 1, -1, -1):
-            grad_state_t, slope_t, grad_pre_t = views[t]
-            g = g + grad_state_t  # dL/dh_t: from the output and from step t + 1
-            da = torch.mul(g, slope_t, out=grad_pre_t)
-            g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
-            if ctx.masked[t]:
-                g = g * keep[t]
-        grad_W = grad_pre.flatten(0, 1).T @ prevs.flatten(0, 1) if ctx.needs_input_grad[2] else None
-        return grad_pre, g, grad_W, None, None, None, None
-
-
 def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> torch.Tensor:
     """W with its off-diagonal part scaled by c so that the map's Jacobian at 0 has rho = radius."""
     diag = torch.diag(torch.diagonal(W))
@@ -226,6 +177,10 @@ def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> to
     return diag + off * (0.5 * (lo + hi))
 
 
+def spectral_radius(M: torch.Tensor, dtype: torch.dtype = torch.float64) -> float:
+    return torch.linalg.eigvals(M.detach().to(dtype)).abs().max().item()
+
+
 # --------------------------------------------------------------------------------------
 # 2. Soft motif counts (Eq. 15-17)
 # --------------------------------------------------------------------------------------
@@ -235,7 +190,7 @@ def soft_adjacency(W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2) -> tor
     return off_diag * torch.sigmoid(amp * (W * W - bias * bias))
 
 
-def _pair_masks_and_paths(W: torch.Tensor, amp: float, bias: float):
+def pair_masks_and_paths(W: torch.Tensor, amp: float, bias: float):
     """W3 (mutual pair i<->j) and the four two-step path counts M_k = W1@W0, W2@W0, W1@W2,
     W2@W1 (third node k completing motif 4, 5, 9, 10). The four products are the whole cost
     of the method; they are computed once, as one batched product, and shared by counts and
@@ -262,7 +217,7 @@ def _proportions_from_counts(counts: torch.Tensor, N: int) -> torch.Tensor:
 
 def motif_counts(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
     """Soft counts (Num4, Num5, Num9, Num10) of Eq. 17, differentiable in W."""
-    W3, M = _pair_masks_and_paths(W, amp, bias)
+    W3, M = pair_masks_and_paths(W, amp, bias)
     return (W3 * M).sum(dim=(1, 2))
 
 
@@ -279,15 +234,12 @@ def motif_loss(
 
 
 # --------------------------------------------------------------------------------------
-# 3. Criticality (Theorem 2, Eq. 18)
+# 3. Criticality (Theorem 2, Eq. 18), and a control for Eq. 18 read literally
 # --------------------------------------------------------------------------------------
 def pair_violation(W: torch.Tensor) -> torch.Tensor:
     """Q[i, j] = (w_ij w_ji - w_ii w_jj)^2: zero where the pair's 2x2 block is critical."""
     d = torch.diagonal(W)
     return (W * W.T - torch.outer(d, d)) ** 2
-
-
-CRIT_GRADS = ("values", "eq18")
 
 
 def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor, form: str = "values"):
@@ -314,7 +266,7 @@ def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor, form: str = "
 
 def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
     """(Cri_4, Cri_5, Cri_9, Cri_10) of Eq. 18, differentiable in W."""
-    W3, M = _pair_masks_and_paths(W, amp, bias)
+    W3, M = pair_masks_and_paths(W, amp, bias)
     return _crit_from_terms(W, W3 * M)[1]
 
 
@@ -323,10 +275,22 @@ def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2, f
     Theorem-2 violation over the soft critical motifs with the motif weights held constant, or
     ``eq18``, sum_k Cri_k / C(N,3) through everything. Both are zero iff w_ij w_ji = w_ii w_jj on
     every pair that sits in a motif."""
-    W3, M = _pair_masks_and_paths(W, amp, bias)
+    W3, M = pair_masks_and_paths(W, amp, bias)
     return _crit_from_terms(W, W3 * M, form)[0]
 
 
+def mutual_pair_penalty(W: torch.Tensor) -> torch.Tensor:
+    """mean |w_ij w_ji| over i != j: a control for Eq. 18 read literally, which lowers its loss
+    mostly by deleting mutual pairs. This penalty prunes them too (a weight whose partner is
+    zero feels no pull), with no motif count and no Theorem-2 identity in it."""
+    N = W.shape[0]
+    off_diag = 1.0 - torch.eye(N, dtype=W.dtype, device=W.device)
+    return (W * W.T * off_diag).abs().sum() / (N * (N - 1))
+
+
+# --------------------------------------------------------------------------------------
+# 4. Algorithm 1: the settings, the term added to the RL loss, how it is applied
+# --------------------------------------------------------------------------------------
 @dataclass
 class CritConfig:
     """Criticality regularizer settings (tyro-friendly; every field is a CLI flag)."""
@@ -372,6 +336,15 @@ class CritConfig:
     """tangent vectors of the estimate (more than one: renormalised by QR)"""
     lambda_mutual: float = 1.0
     """weight of the mutual-pair penalty (--crit-mode mutual)"""
+
+
+PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
+"""The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
+init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md §6)."""
+
+
+PAPER_REG = dict(reg_every=1, crit_grad="eq18")
+"""The paper's regularizer: Eq. 18 read literally, on every RL optimiser step (Algorithm 1)."""
 
 
 def variant_name(cfg: CritConfig, init: str = "default") -> str:
@@ -420,14 +393,14 @@ def validate_config(cfg: CritConfig) -> None:
         raise ValueError(f"lambda_mutual must be >= 0, got {cfg.lambda_mutual}")
 
 
-def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
+def regularizer_loss(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     """The term Algorithm 1 adds to the RL loss, and its cheap statistics.
 
     Returns (loss, stats): loss = scale * (lambda_motif * L_motif + lambda_crit * L_crit)
     (scale = k for lazy regularization); stats holds tensors (detached) for logging:
     ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
     ``mean_violation`` = sum_k Cri_k / sum_k Num_k (L_crit's value in the 'values' form)."""
-    W3, M = _pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
+    W3, M = pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
     motif_weights = W3 * M
     counts = motif_weights.sum(dim=(1, 2))
     props = _proportions_from_counts(counts, W.shape[0])
@@ -445,24 +418,6 @@ def regularizer(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
         "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach(),
     }
     return loss, stats
-
-
-def mutual_pair_penalty(W: torch.Tensor) -> torch.Tensor:
-    """mean |w_ij w_ji| over i != j: a control for Eq. 18 read literally, which lowers its loss
-    mostly by deleting mutual pairs. This penalty prunes them too (a weight whose partner is
-    zero feels no pull), with no motif count and no Theorem-2 identity in it."""
-    N = W.shape[0]
-    off_diag = 1.0 - torch.eye(N, dtype=W.dtype, device=W.device)
-    return (W * W.T * off_diag).abs().sum() / (N * (N - 1))
-
-
-REG_OPTIMIZERS = ("shared", "separate", "sgd")
-CRIT_MODES = ("motif", "lyapunov", "mutual")
-PAPER_CORE = dict(init="default", self_weight=None, dt=1.0, input_init="rnn")
-"""The paper's core, for every script's --preset paper: PyTorch's RNN init for W and U, the
-init's own diagonal (no self-weight override), Euler step 1 (docs/METHOD.md §6)."""
-PAPER_REG = dict(reg_every=1, crit_grad="eq18")
-"""The paper's regularizer: Eq. 18 read literally, on every RL optimiser step (Algorithm 1)."""
 
 
 class Regularizer:
@@ -498,7 +453,7 @@ class Regularizer:
         return self.active and n % self.cfg.reg_every == 0
 
     def _backward(self, n: int) -> None:
-        loss, self.stats = regularizer(self.W, self.cfg, scale=self.cfg.reg_every)
+        loss, self.stats = regularizer_loss(self.W, self.cfg, scale=self.cfg.reg_every)
         if not torch.isfinite(loss):
             raise FloatingPointError(f"regularizer loss is {loss.item()} at optimiser step {n}")
         loss.backward()
@@ -538,23 +493,8 @@ class Regularizer:
 
 
 # --------------------------------------------------------------------------------------
-# 4. Diagnostics (docs/METHOD.md §5)
+# 5. The global mode: the whole core's largest Lyapunov exponent (docs/METHOD.md §7)
 # --------------------------------------------------------------------------------------
-def spectral_radius(M: torch.Tensor, dtype: torch.dtype = torch.float64) -> float:
-    return torch.linalg.eigvals(M.detach().to(dtype)).abs().max().item()
-
-
-def spectrum_stats(W: torch.Tensor, dt: float = 1.0) -> dict[str, float]:
-    """rho(I + dt W) (residual map's Jacobian at a fixed point, Fig. 6), max Re eig(W) (0 at
-    the edge of the continuous-time system) and rho(W)."""
-    eig = torch.linalg.eigvals(W.detach().double())
-    return {
-        "rho_I_plus_dtW": (1.0 + dt * eig).abs().max().item(),
-        "max_re_eig_W": eig.real.max().item(),
-        "rho_W": eig.abs().max().item(),
-    }
-
-
 def lyapunov_estimate(
     W: torch.Tensor,
     preact: torch.Tensor,
@@ -637,79 +577,61 @@ def _tangent_step(W, gate, v, dt, cell, vectors):
     return Jv / growth.clamp_min(1e-30)[:, None, None], growth
 
 
-@torch.no_grad()
-def lyapunov_exponent(
-    W: torch.Tensor, preact: torch.Tensor, dt: float = 1.0, cell: str = "residual", n_rho: int = 4
-) -> dict[str, float]:
-    """Largest Lyapunov exponent along real trajectories (``lyapunov_estimate`` in float64,
-    one tangent vector), and the mean spectral radius of J_t on ``n_rho`` states spread along
-    the path (in single precision: these eigendecompositions are most of a diagnostics call's
-    time, float32's is several times faster, and rho(J_t) is read to a few digits)."""
-    W = W.detach().double()
-    lam = lyapunov_estimate(W, preact.double(), dt, cell)
-    gate = 1.0 - torch.tanh(preact.double()) ** 2
-    T, B, N = gate.shape
-    eye = torch.eye(N, dtype=W.dtype)
-    rhos = []
-    for t in torch.linspace(0, T - 1, min(n_rho, T)).long().tolist():
-        J = gate[t, 0].unsqueeze(1) * W
-        rhos.append(spectral_radius(eye + dt * J if cell == "residual" else J, torch.float32))
-    return {"lyapunov_max": lam.item(), "rho_J_traj": sum(rhos) / len(rhos)}
+# --------------------------------------------------------------------------------------
+# 6. The speed path: the core's loop with a hand-written backward through time
+# --------------------------------------------------------------------------------------
+class _Unroll(torch.autograd.Function):
+    """The core's loop as one autograd node: the same forward ops (same values), and a
+    hand-written backward through time that forms W's gradient as one [N, T B] x [T B, N]
+    product instead of T thin ones and skips autograd's per-op bookkeeping (the time is in
+    benchmarks/results/speed.md). Its gradients equal autograd's through the plain
+    loop up to float rounding (summation order; tests/test_crit_core.py). ResidualRNN.forward
+    uses it whenever gradients are needed and no pre-activations are asked for; with ``trace``
+    it also returns the trace (pre-activations, the state each step started from), without
+    gradient, as Regularizer.lyapunov_loss reads it."""
 
+    @staticmethod
+    def forward(ctx, drive, h, W, keep, dt, residual, trace=False):
+        # Outputs go into preallocated [T, B, N] buffers, stepped through as views. A state is
+        # masked only at steps where some sequence resets (keep != 1; one host sync to find
+        # them): multiplying by 1 is the identity, so skipping it changes no value, and most
+        # steps have no reset. The states each step started from are formed after the loop in
+        # two bulk ops, not T copies.
+        W_T, T = W.T, drive.shape[0]
+        masked = [False] * T if keep is None else (keep != 1).flatten(1).any(1).tolist()
+        gates = drive.new_empty((T,) + h.shape)
+        states = torch.empty_like(gates) if residual else gates  # tanh cell: the state is the gate
+        preacts = torch.empty_like(gates) if trace else None
+        h0, a = h, None
+        for t, (drive_t, gate_t, state_t) in enumerate(zip(drive.unbind(), gates.unbind(), states.unbind())):
+            if masked[t]:
+                h = h * keep[t]
+            a = torch.addmm(drive_t, h, W_T, out=preacts[t] if trace else a)
+            torch.tanh(a, out=gate_t)
+            h = torch.add(h, gate_t, alpha=dt, out=state_t) if residual else state_t
+        prevs = torch.cat((h0.unsqueeze(0), states[:-1]))
+        if any(masked):
+            prevs = prevs * keep
+        ctx.save_for_backward(prevs, gates, W, keep)
+        ctx.dt, ctx.residual, ctx.masked = dt, residual, masked
+        if not trace:
+            return states
+        ctx.mark_non_differentiable(preacts, prevs)
+        return states, preacts, prevs
 
-@torch.no_grad()
-def motif_scatter(
-    W: torch.Tensor, amp: float = 1e3, bias: float = 5e-2, max_points: int = 4000
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Fig. 5 data: for every mutual pair (i<j, hardened) that sits in at least one critical
-    motif, (w_ij w_ji, w_ii w_jj). At most ``max_points`` pairs, evenly subsampled."""
-    W3, M = _pair_masks_and_paths(W.detach(), amp, bias)
-    paths = M.sum(0)  # M_k[i, j] counts motifs whose third node attaches at i; M_k[j, i] at j
-    in_motif = (W3 > 0.5) & (paths + paths.T > 0.5)
-    i, j = torch.nonzero(torch.triu(in_motif, diagonal=1), as_tuple=True)
-    if len(i) > max_points:
-        keep = torch.linspace(0, len(i) - 1, max_points).long()
-        i, j = i[keep], j[keep]
-    d = torch.diagonal(W)
-    return W[i, j] * W[j, i], d[i] * d[j]
-
-
-@torch.no_grad()
-def regularizer_scalars(stats: dict) -> dict[str, float]:
-    """The cheap statistics ``regularizer`` returns, as floats keyed by their ``crit/`` names:
-    motif_loss, criticality_loss, mean_violation, p4, p5, p9, p10 (or, from the Lyapunov mode,
-    lyap_estimate and lyap_loss)."""
-    if "lyap_estimate" in stats:
-        return {k: v.item() for k, v in stats.items()}
-    out = {k: stats[k].item() for k in ("motif_loss", "criticality_loss", "mean_violation")}
-    out.update({f"p{m}": stats["proportions"][k].item() for k, m in enumerate(MOTIF_IDS)})
-    return out
-
-
-def diagnostics(
-    W: torch.Tensor,
-    cfg: CritConfig,
-    *,
-    dt: float = 1.0,
-    cell: str = "residual",
-    preact: torch.Tensor | None = None,
-    hidden: torch.Tensor | None = None,
-) -> dict[str, float]:
-    """Every diagnostic of docs/METHOD.md §5, as floats keyed by name (log under ``crit/``):
-    proportions p4..p10 and soft counts, both losses, mean violation, the spectra, the share of
-    Fig. 5's motif pairs in quadrants I and III (``scatter_q13``), and, when
-    recorded trajectories are given, the largest Lyapunov exponent, rho(J_t) on those states
-    and the RMS hidden-state size. Costs a few eigendecompositions: call it at log time."""
-    _, stats = regularizer(W, cfg)
-    out = regularizer_scalars(stats)
-    out.update({f"num{m}": stats["counts"][k].item() for k, m in enumerate(MOTIF_IDS)})
-    out.update(spectrum_stats(W, dt))
-    x, y = motif_scatter(W, cfg.motif_amp, cfg.motif_bias)
-    # Fig. 5: the share of motif pairs in quadrants I and III (w_ij w_ji, w_ii w_jj of one sign)
-    out["scatter_q13"] = ((x * y) > 0).double().mean().item() if len(x) else math.nan
-    if preact is not None:
-        out.update(lyapunov_exponent(W, preact, dt, cell))
-    if hidden is not None:
-        out["hidden_rms"] = hidden.double().pow(2).mean().sqrt().item()
-        out["hidden_max_abs"] = hidden.abs().max().item()
-    return out
+    @staticmethod
+    def backward(ctx, grad_states, *_trace_grads):
+        prevs, gates, W, keep = ctx.saved_tensors
+        # dL/da_t = dL/dh_t * dt (1 - tanh(a_t)^2) (dt = 1 for the tanh cell)
+        slope = (1.0 - gates**2) * (ctx.dt if ctx.residual else 1.0)
+        grad_pre, g = torch.empty_like(gates), torch.zeros_like(prevs[0])
+        views = list(zip(grad_states.unbind(), slope.unbind(), grad_pre.unbind()))
+        for t in range(len(views) - 1, -1, -1):
+            grad_state_t, slope_t, grad_pre_t = views[t]
+            g = g + grad_state_t  # dL/dh_t: from the output and from step t + 1
+            da = torch.mul(g, slope_t, out=grad_pre_t)
+            g = (g + da @ W) if ctx.residual else da @ W  # through h_t = h_{t-1} (+ dt) tanh(W h_{t-1} + ...)
+            if ctx.masked[t]:
+                g = g * keep[t]
+        grad_W = grad_pre.flatten(0, 1).T @ prevs.flatten(0, 1) if ctx.needs_input_grad[2] else None
+        return grad_pre, g, grad_W, None, None, None, None

@@ -34,7 +34,7 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit import cli
+from cleancrit import cli, diagnostics
 from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import log_motif_scatter
@@ -337,10 +337,9 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
     """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/ (vanilla runs too)."""
     core = agent.actor_core
     preact, hidden = rollout_preact(agent, *rollout) if rollout is not None else (None, None)
-    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden)
-    for k, v in diag.items():
-        writer.add_scalar(f"crit/{k}", v, step)
-    return diag
+    return diagnostics.log_diagnostics(
+        writer, core.W, args.reg, step, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden
+    )
 
 
 def save(run_dir, agent, args, envs, global_step):
@@ -410,8 +409,8 @@ def train(args: Args, resume: dict | None = None):
         [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, foreach=True
     )
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
-    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
-    optimizers = [optimizer] + ([reg.optimizer] if reg.optimizer else [])
+    regularizer = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
+    optimizers = [optimizer] + ([regularizer.optimizer] if regularizer.optimizer else [])
 
     if resume:  # before the envs' first reset, which normalises with these statistics
         set_env_state(envs, resume["env_state"])
@@ -528,7 +527,7 @@ def train(args: Args, resume: dict | None = None):
             )
             b_ha0, b_hc0 = h_actor_buf[::L].flatten(0, 1), h_critic_buf[::L].flatten(0, 1)
             b_va0 = None
-            if reg.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
+            if regularizer.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
                 preact = rollout_preact(agent, obs_buf, h_actor_buf, starts)[0]
                 v0, v_a = crit_core.tangent_vectors(
                     agent.actor_core.W, preact, L, args.dt, args.cell, args.reg.lyap_vectors, start=v_a
@@ -542,7 +541,7 @@ def train(args: Args, resume: dict | None = None):
                 for start in range(0, mb_seqs * args.num_minibatches, mb_seqs):
                     mb = perm[start : start + mb_seqs]
                     s_a, s_c, _, _, trace_a = agent.run_cores(
-                        b_obs[:, mb], b_ha0[mb], b_hc0[mb], b_starts[:, mb], with_trace=reg.lyapunov
+                        b_obs[:, mb], b_ha0[mb], b_hc0[mb], b_starts[:, mb], with_trace=regularizer.lyapunov
                     )
                     dist = agent.dist(s_a)
                     newlogprob = agent.log_prob(dist, b_actions[:, mb])
@@ -575,7 +574,9 @@ def train(args: Args, resume: dict | None = None):
                         v_loss = 0.5 * ((newvalue - b_returns[:, mb]) ** 2).mean()
                     entropy_loss = entropy.mean()
                     loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
-                    lyap_loss = reg.lyapunov_loss(trace_a, minibatch_count, b_va0[mb] if reg.lyapunov else None)
+                    lyap_loss = regularizer.lyapunov_loss(
+                        trace_a, minibatch_count, b_va0[mb] if regularizer.lyapunov else None
+                    )
                     if lyap_loss is not None:
                         loss = loss + lyap_loss
 
@@ -589,9 +590,9 @@ def train(args: Args, resume: dict | None = None):
                     grad_norm = nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
                     if not torch.isfinite(grad_norm):
                         raise FloatingPointError(f"PPO gradient norm is {grad_norm.item()} at step {global_step}")
-                    reg.before_step(minibatch_count)  # after clipping: see crit_core.Regularizer
+                    regularizer.before_step(minibatch_count)  # after clipping: see crit_core.Regularizer
                     optimizer.step()
-                    reg.after_step(minibatch_count)
+                    regularizer.after_step(minibatch_count)
                     minibatch_count += 1
                 if args.target_kl is not None and approx_kl > args.target_kl:
                     break
@@ -608,8 +609,8 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if reg.stats is not None:
-                for k, v in crit_core.regularizer_scalars(reg.stats).items():
+            if regularizer.stats is not None:
+                for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             run.progress(global_step, diag)
             if (

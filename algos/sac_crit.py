@@ -40,7 +40,7 @@ import torch.nn as nn
 import tyro
 
 import crit_core
-from cleancrit import cli
+from cleancrit import cli, diagnostics
 from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env
 from cleancrit.evaluate import TrainingEvaluator
@@ -284,10 +284,9 @@ def log_diagnostics(writer, actor, args, step, x, starts):
     """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/, along a replayed window."""
     with torch.no_grad():
         states, preact = unroll(actor.core, x, starts, args.memory, return_preact=True)
-    diag = crit_core.diagnostics(actor.core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=states)
-    for k, v in diag.items():
-        writer.add_scalar(f"crit/{k}", v, step)
-    return diag
+    return diagnostics.log_diagnostics(
+        writer, actor.core.W, args.reg, step, dt=args.dt, cell=args.cell, preact=preact, hidden=states
+    )
 
 
 def save(run_dir, nets, args, global_step):
@@ -387,9 +386,9 @@ def train(args: Args, resume: dict | None = None):
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
     # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
-    reg = crit_core.Regularizer(actor.core.W, args.reg, lr=args.policy_lr, dt=args.dt, cell=args.cell)
-    if reg.optimizer:
-        optimizers["reg"] = reg.optimizer
+    regularizer = crit_core.Regularizer(actor.core.W, args.reg, lr=args.policy_lr, dt=args.dt, cell=args.cell)
+    if regularizer.optimizer:
+        optimizers["reg"] = regularizer.optimizer
     if resume:
         set_env_state(envs, resume["env_state"])  # (no normalisation here: checks it is absent)
         for name, net in nets.items():
@@ -407,7 +406,7 @@ def train(args: Args, resume: dict | None = None):
     global_step = resume["global_step"] if resume else 0
     num_updates = resume["num_updates"] if resume else 0
     next_log, next_diag = (resume["next_log"], resume["next_diag"]) if resume else (args.log_every, 0)
-    reg.stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
+    regularizer.stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
     # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
     # actor's state, the previous action and the start flags are re-initialised.
     warmup_rng = np.random.default_rng(args.seed)
@@ -441,7 +440,7 @@ def train(args: Args, resume: dict | None = None):
                 "warmup_rng": warmup_rng.bit_generator.state,
                 "env_state": env_state(envs),
                 "diag": diag,
-                "reg_stats": reg.stats,
+                "reg_stats": regularizer.stats,
             },
             global_step,
         )
@@ -513,7 +512,7 @@ def train(args: Args, resume: dict | None = None):
                 if not actor_update
                 else (
                     unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
-                    if reg.lyapunov  # the trace only when used
+                    if regularizer.lyapunov  # the trace only when used
                     else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None)
                 )
             )
@@ -548,14 +547,16 @@ def train(args: Args, resume: dict | None = None):
                 if not torch.isfinite(actor_loss):
                     raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
                 actor_updates = num_updates // args.policy_frequency
-                lyap_loss = reg.lyapunov_loss(trace_a, actor_updates, burn_in=args.burn_in)  # --crit-mode lyapunov
+                lyap_loss = regularizer.lyapunov_loss(
+                    trace_a, actor_updates, burn_in=args.burn_in
+                )  # --crit-mode lyapunov
                 if lyap_loss is not None:
                     actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()
                 actor_loss.backward()
-                reg.before_step(actor_updates)  # Algorithm 1 (see crit_core.Regularizer)
+                regularizer.before_step(actor_updates)  # Algorithm 1 (see crit_core.Regularizer)
                 actor_optimizer.step()
-                reg.after_step(actor_updates)
+                regularizer.after_step(actor_updates)
                 if args.autotune:
                     alpha_loss = (-log_alpha.exp() * ((log_prob.detach() + target_entropy) * weight)).sum()
                     alpha_optimizer.zero_grad()
@@ -579,8 +580,8 @@ def train(args: Args, resume: dict | None = None):
                 writer.add_scalar("losses/alpha", alpha, global_step)
                 if args.autotune:
                     writer.add_scalar("losses/alpha_loss", alpha_loss.item(), global_step)
-                if reg.stats is not None:
-                    for k, v in crit_core.regularizer_scalars(reg.stats).items():
+                if regularizer.stats is not None:
+                    for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
                         writer.add_scalar(f"crit/{k}", v, global_step)
                 if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
                     writer.add_scalar(

@@ -34,7 +34,7 @@ import tyro
 from torch.distributions import Categorical, Normal
 
 import crit_core
-from cleancrit import cli
+from cleancrit import cli, diagnostics
 from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env, obs_rms_state
 from cleancrit.plots import log_motif_scatter
@@ -286,10 +286,9 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
     """Every diagnostic (docs/METHOD.md §5) of the actor's core under crit/ (vanilla runs too)."""
     core = agent.actor_core
     preact, hidden = rollout_preact(agent, *rollout) if rollout is not None else (None, None)
-    diag = crit_core.diagnostics(core.W, args.reg, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden)
-    for k, v in diag.items():
-        writer.add_scalar(f"crit/{k}", v, step)
-    return diag
+    return diagnostics.log_diagnostics(
+        writer, core.W, args.reg, step, dt=args.dt, cell=args.cell, preact=preact, hidden=hidden
+    )
 
 
 def save(run_dir, agent, args, envs, global_step):
@@ -363,9 +362,9 @@ def train(args: Args, resume: dict | None = None):
     vf_optimizer = torch.optim.Adam(vf_params, lr=args.vf_learning_rate, eps=1e-5, foreach=True)
     optimizers = {"pi": pi_optimizer, "vf": vf_optimizer}
     # Algorithm 1: L = L_VPG + lambda_motif L_motif + lambda_crit L_crit on the actor's core
-    reg = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
-    if reg.optimizer:
-        optimizers["reg"] = reg.optimizer
+    regularizer = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
+    if regularizer.optimizer:
+        optimizers["reg"] = regularizer.optimizer
 
     if resume:  # before the envs' first reset, which normalises with these statistics
         set_env_state(envs, resume["env_state"])
@@ -421,8 +420,8 @@ def train(args: Args, resume: dict | None = None):
                 frac = 1.0 - (update - 1.0) / num_updates
                 pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
                 vf_optimizer.param_groups[0]["lr"] = frac * args.vf_learning_rate
-                if reg.optimizer:
-                    reg.optimizer.param_groups[0]["lr"] = frac * reg.optimizer.defaults["lr"]
+                if regularizer.optimizer:
+                    regularizer.optimizer.param_groups[0]["lr"] = frac * regularizer.optimizer.defaults["lr"]
 
             for step in range(T):
                 global_step += E
@@ -484,7 +483,7 @@ def train(args: Args, resume: dict | None = None):
             )
             b_ha0, b_hc0 = h_actor_buf[::L].reshape(-1, N), h_critic_buf[::L].reshape(-1, Nc)
             b_va0 = None
-            if reg.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
+            if regularizer.lyapunov:  # each chunk's tangent vectors as the rollout left them (aligned)
                 preact = rollout_preact(agent, obs_buf, h_actor_buf, starts)[0]
                 v0, v_a = crit_core.tangent_vectors(
                     agent.actor_core.W, preact, L, args.dt, args.cell, args.reg.lyap_vectors, start=v_a
@@ -493,8 +492,8 @@ def train(args: Args, resume: dict | None = None):
 
             # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
             x = agent.encoder(b_obs)
-            actor_out = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=reg.lyapunov)
-            s_a, trace_a = actor_out[0], actor_out[2] if reg.lyapunov else None  # trace: --crit-mode lyapunov
+            actor_out = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=regularizer.lyapunov)
+            s_a, trace_a = actor_out[0], actor_out[2] if regularizer.lyapunov else None  # trace: --crit-mode lyapunov
             dist = agent.dist(s_a)
             newlogprob = agent.log_prob(dist, b_actions)
             # weights unchanged since the rollout: replaying chunks from stored states must
@@ -503,7 +502,7 @@ def train(args: Args, resume: dict | None = None):
             adv = (b_adv - b_adv.mean()) / (b_adv.std() + 1e-8) if args.norm_adv else b_adv
             entropy_loss = agent.entropy(dist).mean()
             pg_loss = -(newlogprob * adv).mean() - args.ent_coef * entropy_loss
-            lyap_loss = reg.lyapunov_loss(trace_a, update, b_va0)  # --crit-mode lyapunov
+            lyap_loss = regularizer.lyapunov_loss(trace_a, update, b_va0)  # --crit-mode lyapunov
             if lyap_loss is not None:
                 pg_loss = pg_loss + lyap_loss
             if not torch.isfinite(pg_loss):  # stop before the weights are touched
@@ -511,9 +510,9 @@ def train(args: Args, resume: dict | None = None):
             pi_optimizer.zero_grad()
             pg_loss.backward()
             nn.utils.clip_grad_norm_(pi_params, args.max_grad_norm)
-            reg.before_step(update)  # after clipping: see crit_core.Regularizer
+            regularizer.before_step(update)  # after clipping: see crit_core.Regularizer
             pi_optimizer.step()
-            reg.after_step(update)
+            regularizer.after_step(update)
             with torch.no_grad():
                 approx_kl = (
                     newlogprob
@@ -550,8 +549,8 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if reg.stats is not None:
-                for k, v in crit_core.regularizer_scalars(reg.stats).items():
+            if regularizer.stats is not None:
+                for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             run.progress(global_step, diag)
             if (

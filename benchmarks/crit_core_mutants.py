@@ -1,10 +1,11 @@
-"""Deliberately broken copies of crit_core.py: each must make tests/test_crit_core.py fail.
+"""Deliberately broken copies of crit_core.py and cleancrit/diagnostics.py: each must make
+tests/test_crit_core.py fail.
 
     python benchmarks/crit_core_mutants.py            # one line per breakage: CAUGHT or MISSED
     python benchmarks/crit_core_mutants.py Lyapunov   # only the breakages whose name has this
 
-Each mutant replaces one exact piece of crit_core.py, runs the test file, and restores the
-original (also on Ctrl-C).
+Each mutant replaces one exact piece of either file (it must occur once in the two), runs the
+test file, and restores the original (also on Ctrl-C).
 """
 
 import os
@@ -39,8 +40,8 @@ muts = [
     ),
     (
         "sgd step without the lazy scale",
-        "loss, self.stats = regularizer(self.W, self.cfg, scale=self.cfg.reg_every)",
-        "loss, self.stats = regularizer(self.W, self.cfg, scale=1.0)",
+        "loss, self.stats = regularizer_loss(self.W, self.cfg, scale=self.cfg.reg_every)",
+        "loss, self.stats = regularizer_loss(self.W, self.cfg, scale=1.0)",
     ),
     ("separate/sgd applied before the step too", "if self.optimizer is None and self._due(n):", "if self._due(n):"),
     ("Lyapunov loss through the whole window", "local = preact.detach() + Wh - Wh.detach()", "local = preact"),
@@ -57,21 +58,26 @@ muts = [
         "            out.append(_tangent_step(W, gate[t], v, dt, cell, vectors)[0])",
     ),
     ("tangent vectors: the last one not handed on", "return torch.stack(out), v", "return torch.stack(out), start"),
+    ("mutual penalty without the absolute value", "(W * W.T * off_diag).abs().sum()", "(W * W.T * off_diag).sum()"),
     ("tangent burn-in steps counted", "return (log_growth / (T - burn_in)).mean()", "return (log_growth / T).mean()"),
 ]
-orig = open("crit_core.py").read()
+FILES = ("crit_core.py", "cleancrit/diagnostics.py")
+originals = {f: open(f).read() for f in FILES}
 try:
     for name, old, new in muts:
         if len(sys.argv) > 1 and sys.argv[1] not in name:
             continue
-        assert orig.count(old) == 1, (name, orig.count(old))
-        open("crit_core.py", "w").write(orig.replace(old, new))
+        (target,) = [f for f in FILES if old in originals[f]]
+        assert sum(originals[f].count(old) for f in FILES) == 1, name
+        open(target, "w").write(originals[target].replace(old, new))
         r = subprocess.run(
             [sys.executable, "-m", "pytest", "-q", "-x", "tests/test_crit_core.py", "-p", "no:cacheprovider"],
             capture_output=True,
             text=True,
         )
+        open(target, "w").write(originals[target])
         failed = [l for l in r.stdout.splitlines() if l.startswith("FAILED")]
         print(f"{'CAUGHT' if r.returncode else 'MISSED'}: {name}: {failed[:1]}", flush=True)
 finally:
-    open("crit_core.py", "w").write(orig)
+    for f in FILES:
+        open(f, "w").write(originals[f])

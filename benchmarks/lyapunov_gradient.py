@@ -19,6 +19,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import crit_core as cc  # noqa: E402
+from cleancrit import diagnostics  # noqa: E402
 
 
 def trajectory(W, mode, T=60, B=8, burn=30, seed=0):
@@ -40,14 +41,16 @@ def main(modes):
             torch.manual_seed(0)
             W = torch.nn.Parameter(torch.randn(64, 64, dtype=torch.float64) * gain / math.sqrt(64))
             with torch.no_grad():
-                before = cc.lyapunov_exponent(W, trajectory(W, mode, T=400), cell="tanh")["lyapunov_max"]
+                before = diagnostics.lyapunov_exponent(W, trajectory(W, mode, T=400), cell="tanh")["lyapunov_max"]
             opt = torch.optim.Adam([W], lr=2e-3)
             for step in range(300):
                 opt.zero_grad()
                 (cc.lyapunov_estimate(W, trajectory(W, mode, seed=step), cell="tanh") ** 2).backward()
                 opt.step()
             with torch.no_grad():
-                after = cc.lyapunov_exponent(W, trajectory(W, mode, T=400, seed=999), cell="tanh")["lyapunov_max"]
+                after = diagnostics.lyapunov_exponent(W, trajectory(W, mode, T=400, seed=999), cell="tanh")[
+                    "lyapunov_max"
+                ]
             print(f"{mode:9s} g = {gain}: exponent {before:+.3f} -> {after:+.3f}", flush=True)
 
 

@@ -16,6 +16,7 @@ import sys
 import torch
 
 import crit_core
+from cleancrit import diagnostics
 
 
 def build(N, q, d, signs, gen):
@@ -49,8 +50,8 @@ def main():
     for signs in ("random", "inhibitory"):
         for d in (0.06, 0.1, 0.3, 1.0):
             W = build(N, 0.5, d, signs, gen)
-            _, stats = crit_core.regularizer(W, cfg)
-            spec = crit_core.spectrum_stats(W)
+            _, stats = crit_core.regularizer_loss(W, cfg)
+            spec = diagnostics.spectrum_stats(W)
             p = " ".join(f"{v:.3f}" for v in stats["proportions"].tolist())
             print(
                 f"| {signs} | {d} | {p} | {stats['mean_violation'].item():.2e} | {spec['max_re_eig_W']:+.2f} | "

@@ -8,7 +8,7 @@ matplotlib.use("Agg")  # headless: figures go to TensorBoard or PNG files only
 import matplotlib.pyplot as plt
 import numpy as np
 
-import crit_core
+from cleancrit import diagnostics
 
 
 def motif_scatter_figure(wij_wji, wii_wjj, title: str = ""):
@@ -34,5 +34,5 @@ def motif_scatter_figure(wij_wji, wii_wjj, title: str = ""):
 def log_motif_scatter(writer, W, reg, step: int, tag: str) -> None:
     """The Fig. 5 scatter of core weights ``W`` (motif threshold from ``reg``, a
     crit_core.CritConfig) as the TensorBoard figure ``crit/motif_scatter_<tag>``."""
-    x, y = crit_core.motif_scatter(W, reg.motif_amp, reg.motif_bias)
+    x, y = diagnostics.motif_scatter(W, reg.motif_amp, reg.motif_bias)
     writer.add_figure(f"crit/motif_scatter_{tag}", motif_scatter_figure(x.cpu(), y.cpu(), tag), step)

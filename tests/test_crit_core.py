@@ -10,6 +10,7 @@ import pytest
 import torch
 
 import crit_core as cc
+from cleancrit import diagnostics as dg
 
 
 def random_weights(N, density, seed, scale=1.0):
@@ -100,7 +101,7 @@ def test_gradcheck_float64():
     (expected,) = torch.autograd.grad(frozen(W), W)
     torch.testing.assert_close(grad, expected)
     cfg = cc.CritConfig(crit=True, lambda_crit=0.0, motif_amp=20.0, motif_bias=0.3)
-    assert torch.autograd.gradcheck(lambda w: cc.regularizer(w, cfg)[0], (W,))
+    assert torch.autograd.gradcheck(lambda w: cc.regularizer_loss(w, cfg)[0], (W,))
 
 
 def test_motif_loss_alone_moves_proportions_to_target():
@@ -164,7 +165,7 @@ def tanh_rnn_exponent(g, N=400, T=300, seed=0):
         a = h @ W.T
         h = torch.tanh(a)
         preacts.append(a)
-    return cc.lyapunov_exponent(W, torch.stack(preacts[200:]), cell="tanh")["lyapunov_max"], W
+    return dg.lyapunov_exponent(W, torch.stack(preacts[200:]), cell="tanh")["lyapunov_max"], W
 
 
 def test_lyapunov_reference_values():
@@ -184,7 +185,7 @@ def test_lyapunov_residual_linear_regime():
     A = torch.randn(50, 50, generator=gen, dtype=torch.float64) * 0.05
     W = (A + A.T) / 2
     preact = torch.zeros(400, 2, 50, dtype=torch.float64)  # tanh'(0) = 1
-    lam = cc.lyapunov_exponent(W, preact)["lyapunov_max"]
+    lam = dg.lyapunov_exponent(W, preact)["lyapunov_max"]
     assert abs(lam - math.log(cc.spectral_radius(torch.eye(50, dtype=torch.float64) + W))) < 0.02
 
 
@@ -227,9 +228,9 @@ def test_inits():
 
 def test_scatter_and_diagnostics():
     W = random_weights(30, 0.4, 6).float()
-    x, y = cc.motif_scatter(W)
+    x, y = dg.motif_scatter(W)
     assert len(x) == len(y) > 0
-    d = cc.diagnostics(W, cc.CritConfig(), preact=torch.zeros(10, 2, 30), hidden=torch.ones(10, 2, 30))
+    d = dg.diagnostics(W, cc.CritConfig(), preact=torch.zeros(10, 2, 30), hidden=torch.ones(10, 2, 30))
     for key in (
         "p4",
         "p10",
@@ -309,10 +310,10 @@ def test_criticality_terms_and_both_forms_match_brute_force(N, density, seed):
     assert cc.criticality_loss(W, **hard, form="eq18").item() == pytest.approx(cri.sum() / c3, rel=1e-9)
     assert cc.criticality_loss(W, **hard, form="values").item() == pytest.approx(cri.sum() / num.sum(), rel=1e-9)
     cfg = cc.CritConfig(crit=True, motif_amp=1e6)
-    _, stats = cc.regularizer(W, cfg)
+    _, stats = cc.regularizer_loss(W, cfg)
     assert stats["mean_violation"].item() == pytest.approx(cri.sum() / num.sum(), rel=1e-9)
     for form in cc.CRIT_GRADS:  # the regularizer's criticality term is the chosen form
-        _, stats = cc.regularizer(W, cc.CritConfig(crit=True, motif_amp=1e6, crit_grad=form))
+        _, stats = cc.regularizer_loss(W, cc.CritConfig(crit=True, motif_amp=1e6, crit_grad=form))
         expected = cri.sum() / (c3 if form == "eq18" else num.sum())
         assert stats["criticality_loss"].item() == pytest.approx(expected, rel=1e-9)
 
@@ -324,7 +325,7 @@ def test_gradcheck_both_crit_forms():
     # form's gradient, with the motif weights frozen, is checked in test_gradcheck_float64.)
     assert torch.autograd.gradcheck(lambda w: cc.criticality_loss(w, **kw, form="eq18"), (W,))
     cfg = cc.CritConfig(crit=True, lambda_motif=0.5, crit_grad="eq18", motif_amp=20.0, motif_bias=0.3)
-    assert torch.autograd.gradcheck(lambda w: cc.regularizer(w, cfg)[0], (W,))
+    assert torch.autograd.gradcheck(lambda w: cc.regularizer_loss(w, cfg)[0], (W,))
     # eq18 differentiates through the motif weights too: its gradient is not the values form's
     # (the violation alone) rescaled
     (g18,) = torch.autograd.grad(cc.criticality_loss(W, **kw, form="eq18"), W)
@@ -336,8 +337,8 @@ def test_gradcheck_both_crit_forms():
 def test_lazy_scale_is_exact():
     W = weights_with_self_loops(20, 0.4, 13).requires_grad_()
     cfg = cc.CritConfig(crit=True, lambda_motif=2.0, lambda_crit=3.0)
-    loss1, stats1 = cc.regularizer(W, cfg)
-    loss7, stats7 = cc.regularizer(W, cfg, scale=7.0)
+    loss1, stats1 = cc.regularizer_loss(W, cfg)
+    loss7, stats7 = cc.regularizer_loss(W, cfg, scale=7.0)
     assert loss7.item() == pytest.approx(7.0 * loss1.item(), rel=1e-12)
     expected = 2.0 * stats1["motif_loss"] + 3.0 * stats1["criticality_loss"]
     assert loss1.item() == pytest.approx(expected.item(), rel=1e-12)
@@ -369,7 +370,7 @@ def matrix_with_spectrum(seed=0):
 @pytest.mark.parametrize("dt", [1.0, 0.5, 0.1])
 def test_spectrum_stats_on_a_known_spectrum(dt):
     W, eigs = matrix_with_spectrum()
-    s = cc.spectrum_stats(W, dt=dt)
+    s = dg.spectrum_stats(W, dt=dt)
     assert s["max_re_eig_W"] == pytest.approx(0.3, abs=1e-9)
     assert s["rho_W"] == pytest.approx(max(abs(e) for e in eigs), abs=1e-9)
     assert s["rho_I_plus_dtW"] == pytest.approx(max(abs(1 + dt * e) for e in eigs), abs=1e-9)
@@ -382,16 +383,16 @@ def test_lyapunov_uses_dt(dt):
     A = torch.randn(40, 40, generator=gen, dtype=torch.float64) * 0.08
     W = (A + A.T) / 2 - 0.2 * torch.eye(40, dtype=torch.float64)
     preact = torch.zeros(400, 2, 40, dtype=torch.float64)
-    lam = cc.lyapunov_exponent(W, preact, dt=dt)["lyapunov_max"]
+    lam = dg.lyapunov_exponent(W, preact, dt=dt)["lyapunov_max"]
     eig = torch.linalg.eigvalsh(W)
     assert lam == pytest.approx(math.log((1 + dt * eig).abs().max().item()), abs=0.02)
-    rho = cc.lyapunov_exponent(W, preact, dt=dt)["rho_J_traj"]  # single precision
+    rho = dg.lyapunov_exponent(W, preact, dt=dt)["rho_J_traj"]  # single precision
     assert rho == pytest.approx((1 + dt * eig).abs().max().item(), abs=1e-5)
 
 
 def test_motif_scatter_values():
     W = weights_with_self_loops(12, 0.4, 14).float()
-    x, y = cc.motif_scatter(W, amp=1e6)
+    x, y = dg.motif_scatter(W, amp=1e6)
     a = (W.abs() > 0.05).numpy() & ~np.eye(12, dtype=bool)
     expected = []
     for i, j in itertools.combinations(range(12), 2):  # pairs of at least one critical motif
@@ -412,7 +413,7 @@ def test_motif_scatter_values():
     # the logged share of those pairs in Fig. 5's quadrants I and III
     share = np.mean([(a > 0) == (b > 0) for a, b in expected])
     assert 0 < share < 1
-    assert cc.diagnostics(W, cc.CritConfig(motif_amp=1e6))["scatter_q13"] == pytest.approx(share)
+    assert dg.diagnostics(W, cc.CritConfig(motif_amp=1e6))["scatter_q13"] == pytest.approx(share)
 
 
 def test_regularizer_optimizers():
@@ -422,7 +423,7 @@ def test_regularizer_optimizers():
     W0 = weights_with_self_loops(16, 0.4, 15).float()
     cfg = dict(crit=True, lambda_motif=1.0, lambda_crit=1.0, reg_every=3)
     Wg = W0.clone().requires_grad_()
-    (grad,) = torch.autograd.grad(cc.regularizer(Wg, cc.CritConfig(**cfg))[0], Wg)
+    (grad,) = torch.autograd.grad(cc.regularizer_loss(Wg, cc.CritConfig(**cfg))[0], Wg)
     assert grad.abs().max() > 0
 
     W = torch.nn.Parameter(W0.clone())
@@ -472,7 +473,7 @@ def test_lyapunov_estimate_agrees_with_the_diagnostic():
         preacts.append(a)
     preact = torch.stack(preacts[100:])
     one = cc.lyapunov_estimate(W, preact, cell="tanh")
-    assert one.item() == pytest.approx(cc.lyapunov_exponent(W, preact, cell="tanh")["lyapunov_max"], abs=1e-12)
+    assert one.item() == pytest.approx(dg.lyapunov_exponent(W, preact, cell="tanh")["lyapunov_max"], abs=1e-12)
     assert abs(one.item() - math.log(0.5)) < 0.05  # about ln g below g = 1
     # several vectors renormalised by QR: the leading exponent is the same
     three = cc.lyapunov_estimate(W, preact, cell="tanh", vectors=3)
@@ -566,7 +567,7 @@ def test_lyapunov_loss_moves_the_exponent_to_the_edge(gain, start):
     with torch.no_grad():
         core.weight_hh.normal_(0.0, gain / math.sqrt(48))
         core.bias.zero_()
-    measure = lambda: cc.lyapunov_exponent(core.W, core_trace(core, 99, T=300, B=8)[0], cell="tanh")["lyapunov_max"]  # noqa: E731
+    measure = lambda: dg.lyapunov_exponent(core.W, core_trace(core, 99, T=300, B=8)[0], cell="tanh")["lyapunov_max"]  # noqa: E731
     assert abs(measure() - start) < 0.1
     reg = cc.Regularizer(core.W, cc.CritConfig(crit=True, crit_mode="lyapunov", reg_every=1), lr=0.0, cell="tanh")
     assert reg.optimizer is None and reg.lyapunov_loss(core_trace(core, 0), 0).item() > 0.0
@@ -662,7 +663,7 @@ def test_mutual_pair_penalty_against_a_loop_over_pairs():
     W[2, 1] = 0.3  # one mutual pair, (1, 2)
     W.requires_grad_(True)
     cfg = cc.CritConfig(crit=True, crit_mode="mutual", lambda_mutual=2.0)
-    cc.regularizer(W, cfg, scale=3.0)[0].backward()
+    cc.regularizer_loss(W, cfg, scale=3.0)[0].backward()
     moved = torch.nonzero(W.grad).tolist()
     assert sorted(moved) == [[1, 2], [2, 1]]
     # the pair appears twice in the mean over ordered pairs (i, j) and (j, i)
