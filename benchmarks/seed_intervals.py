@@ -25,8 +25,9 @@ import sys
 
 import numpy as np
 import tyro
-from scipy import stats
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from cleancrit import stats
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from lyapunov_window import second_half  # noqa: E402
@@ -145,14 +146,10 @@ def record(path: str, env_id: str, seeds: list[Seed]) -> None:
 
 
 def interval(values: list[float]) -> str:
-    values = [v for v in values if not math.isnan(v)]
-    if not values:
+    mean, half = stats.t_interval(values)
+    if math.isnan(mean):
         return "-"
-    mean = np.mean(values)
-    if len(values) == 1:
-        return f"{mean:.0f}"
-    half = stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values))
-    return f"{mean:.0f} +- {half:.0f}"
+    return f"{mean:.0f}" if math.isnan(half) else f"{mean:.0f} +- {half:.0f}"
 
 
 def spread(values: list[float]) -> str:

@@ -19,6 +19,7 @@ import numpy as np
 import tyro
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cleancrit import stats
 from cleancrit.report import Series, return_at
 
 
@@ -37,11 +38,9 @@ class Args:
 
 
 def steps_to(returns, threshold, window):
-    vals = np.array([e.value for e in returns])
-    for i in range(len(vals)):
-        if i + 1 >= min(window, len(vals)) and vals[max(0, i + 1 - window) : i + 1].mean() >= threshold:
-            return returns[i].step
-    return None
+    """The step of cleancrit.stats.steps_to_score over TensorBoard episodic-return events."""
+    hit = stats.steps_to_score([e.step for e in returns], [e.value for e in returns], threshold, window)
+    return None if hit is None else returns[hit].step
 
 
 def series(scalars):

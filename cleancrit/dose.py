@@ -14,8 +14,8 @@ import math
 import os
 
 import numpy as np
-import scipy.stats
 
+from cleancrit import stats
 from cleancrit.plots import plt
 
 END_TAGS = ("crit/p4", "crit/p5", "crit/p9", "crit/p10", "crit/lyapunov_max", "crit/rho_I_plus_dtW")
@@ -47,11 +47,8 @@ def dose_of(config: dict) -> tuple[str, float | None]:
 
 def ci95(values) -> tuple[float, float, int]:
     """Mean, half-width of the 95% t-interval (NaN for fewer than two values), count."""
-    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if not len(v):
-        return math.nan, math.nan, 0
-    half = scipy.stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)) if len(v) > 1 else math.nan
-    return float(v.mean()), float(half), len(v)
+    n = int(sum(x is not None and np.isfinite(x) for x in values))
+    return (*stats.t_interval(values), n) if n else (math.nan, math.nan, 0)
 
 
 def end_value(run, tag: str, first: bool = False) -> float:

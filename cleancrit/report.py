@@ -60,6 +60,7 @@ import tyro
 from matplotlib.ticker import EngFormatter
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from cleancrit import stats
 from cleancrit.dose import dose_section
 from cleancrit.plots import plt
 from cleancrit.sweep import VARIANT_FLAGS
@@ -364,13 +365,12 @@ def time_to_threshold(run: Run, threshold: float, window: int, tag: str = RETURN
     """(steps, seconds from the run's first event) at which the run's return first reaches
     `threshold`; NaN, NaN if it never does."""
     series = run.scalars.get(tag)
-    if series is None or not len(series.steps) or math.isnan(threshold):
+    if series is None:
         return math.nan, math.nan
-    smoothed = return_at(series, series.steps, window)
-    hits = np.flatnonzero(smoothed >= threshold)
-    if not len(hits):
+    hit = stats.steps_to_score(series.steps, series.values, threshold, window)
+    if hit is None:
         return math.nan, math.nan
-    return float(series.steps[hits[0]]), run.seconds_at(series.steps[hits[0]], series.wall_times[hits[0]])
+    return float(series.steps[hit]), run.seconds_at(series.steps[hit], series.wall_times[hit])
 
 
 def summary(values) -> dict:

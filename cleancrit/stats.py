@@ -68,3 +68,18 @@ def paired_comparison(baseline, variant, alpha: float = 0.05) -> dict:
     low, high = (None, None) if c is None else (float(walsh[c]), float(walsh[len(walsh) - 1 - c]))
     p = None if not np.any(d) else float(scipy.stats.wilcoxon(d).pvalue)
     return out | {"median_diff": float(np.median(walsh)), "low": low, "high": high, "p": p}
+
+
+def steps_to_score(steps, returns, threshold: float, window: int = 20) -> int | None:
+    """Index of the first episode end at which the mean of the last ``window`` episodic returns
+    reaches ``threshold``, counted once ``window`` episodes have ended (all of a run's episodes
+    when it has fewer); None if it never does. ``steps`` and ``returns`` are one entry per
+    episode, in order. The one "steps to a score" of the report and the benchmark tools."""
+    returns = np.asarray(returns, dtype=float)
+    if not len(returns) or not np.isfinite(threshold):
+        return None
+    cumulative = np.concatenate([[0.0], np.cumsum(returns)])
+    ends = np.arange(max(min(window, len(returns)), 1), len(returns) + 1)
+    means = (cumulative[ends] - cumulative[np.maximum(ends - window, 0)]) / (ends - np.maximum(ends - window, 0))
+    hits = np.flatnonzero(means >= threshold)
+    return int(ends[hits[0]] - 1) if len(hits) else None

@@ -50,3 +50,28 @@ def test_paired_comparison_with_too_few_pairs_has_no_interval():
     assert (
         result["low"] is None and result["high"] is None and result["median_diff"] == pytest.approx(0.875)
     )  # Walsh .5 .75 .75 1 1 1
+
+
+def test_steps_to_score_waits_for_a_full_window():
+    returns = [100.0, 0.0, 0.0, 60.0, 60.0, 70.0]
+    # the first return alone is 100 >= 50, but a mean of 3 exists only from the third episode
+    assert stats.steps_to_score(range(6), returns, 50.0, window=3) == 5  # (60 + 60 + 70) / 3
+    assert stats.steps_to_score(range(6), returns, 40.0, window=3) == 4  # (0 + 60 + 60) / 3
+    assert stats.steps_to_score(range(6), returns, 100.0, window=3) is None
+    assert stats.steps_to_score(range(2), [10.0, 30.0], 20.0, window=5) == 1  # fewer episodes: all of them
+
+
+def test_steps_to_score_against_a_loop():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        returns = rng.normal(size=int(rng.integers(1, 40))).cumsum()
+        threshold, window = float(rng.normal(2.0)), int(rng.integers(1, 10))
+        expected = next(
+            (
+                i
+                for i in range(len(returns))
+                if i + 1 >= min(window, len(returns)) and returns[max(0, i + 1 - window) : i + 1].mean() >= threshold
+            ),
+            None,
+        )
+        assert stats.steps_to_score(range(len(returns)), returns, threshold, window) == expected
