@@ -609,7 +609,30 @@ def aggregates(groups: list[Group], args: Args, notes: list[str]) -> dict:
         for label, entry in out[algo]["metrics"]["final_return"].items():
             if entry["envs"] < scored_envs:
                 notes.append(f"aggregate, {algo} {label}: scores from {entry['envs']} of {scored_envs} envs only")
+        out[algo]["probability_of_improvement"] = improvement_over_vanilla(groups, algo_groups, args)
     return out
+
+
+def improvement_over_vanilla(groups: list[Group], algo_groups: list[Group], args: Args) -> dict:
+    """Per variant label: cleancrit.stats.probability_of_improvement of its final returns over
+    its vanilla group's (vanilla_of), over the envs where both have finished runs."""
+    pairs: dict[str, tuple[list, list]] = defaultdict(lambda: ([], []))
+    for g in algo_groups:
+        base = vanilla_of(groups, g, args.baseline)
+        if g.variant == "vanilla" or base is None:
+            continue
+        final = [
+            np.array([run_return(r, r.last_step, args.window, args.return_tag) for r in grp.runs if r.complete])
+            for grp in (g, base)
+        ]
+        final = [f[np.isfinite(f)] for f in final]
+        if all(len(f) for f in final):
+            pairs[g.label][0].append(final[0])
+            pairs[g.label][1].append(final[1])
+    return {
+        label: {"envs": len(x), **stats.probability_of_improvement(x, y, args.bootstrap_reps, args.seed)}
+        for label, (x, y) in pairs.items()
+    }
 
 
 # ----------------------------------------------------------------------------- figures
@@ -984,6 +1007,19 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
                 body.append(f"| {label} | {what} | {e['envs']} | {e['runs']} | " + " | ".join(cells) + " |")
         figure = aggregate_figure(algo, entry["metrics"], args)
         body += ["", f"![aggregate {algo}]({figure})" if figure else "No env with distinct scores.", ""]
+        if entry["probability_of_improvement"]:
+            body += [
+                "Probability of improvement over vanilla (final return; per env the share of (variant run, "
+                "vanilla run) pairs the variant wins, ties half, averaged over envs; 95% stratified bootstrap):",
+                "",
+                "| variant | envs | P(variant > vanilla) [95% CI] |",
+                "|---|---|---|",
+            ]
+            body += [
+                f"| {label} | {e['envs']} | {e['estimate']:.3f} [{e['low']:.3f}, {e['high']:.3f}] |"
+                for label, e in entry["probability_of_improvement"].items()
+            ]
+            body.append("")
 
     lines += ["## What is missing or uneven", ""]
     lines += (

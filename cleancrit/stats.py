@@ -83,3 +83,35 @@ def steps_to_score(steps, returns, threshold: float, window: int = 20) -> int | 
     means = (cumulative[ends] - cumulative[np.maximum(ends - window, 0)]) / (ends - np.maximum(ends - window, 0))
     hits = np.flatnonzero(means >= threshold)
     return int(ends[hits[0]] - 1) if len(hits) else None
+
+
+def probability_of_improvement(variant_per_task, baseline_per_task, reps: int = 2000, seed: int = 0) -> dict:
+    """rliable's probability of improvement of a variant over a baseline: per task, the share of
+    (variant run, baseline run) pairs in which the variant's score is higher, ties counted half,
+    averaged over tasks; its 95% percentile interval from a stratified bootstrap (the runs of
+    each side resampled with replacement within each task). Each argument: one array of run
+    scores per task, in the same task order."""
+    if not variant_per_task or len(variant_per_task) != len(baseline_per_task):
+        raise ValueError("one score array per task for both the variant and the baseline")
+
+    def share(x: np.ndarray, y: np.ndarray) -> np.ndarray:  # x [..., n], y [..., m] -> [...]
+        diff = x[..., :, None] - y[..., None, :]
+        return ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(-2, -1))
+
+    tasks = [
+        (np.asarray(x, dtype=float), np.asarray(y, dtype=float)) for x, y in zip(variant_per_task, baseline_per_task)
+    ]
+    estimate = np.mean([share(x, y) for x, y in tasks])
+    rng = np.random.default_rng(seed)
+    resampled = np.mean(
+        [
+            share(x[rng.integers(0, len(x), (reps, len(x)))], y[rng.integers(0, len(y), (reps, len(y)))])
+            for x, y in tasks
+        ],
+        axis=0,
+    )
+    return {
+        "estimate": float(estimate),
+        "low": float(np.percentile(resampled, 2.5)),
+        "high": float(np.percentile(resampled, 97.5)),
+    }

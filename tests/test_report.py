@@ -122,6 +122,9 @@ def test_tables_from_known_values(known_runs, tmp_path):
     assert c["vanilla_seconds"]["mean"] == pytest.approx(100.0)
     p4 = crit["motifs"]["crit/p4"]
     assert p4["first"]["mean"] == pytest.approx(0.0126) and p4["last"]["mean"] == pytest.approx(0.099)
+    # final returns 60, 80 against vanilla's 45, 60: 60 > 45, 60 = 60 (half), 80 > 45, 80 > 60
+    improvement = numbers["aggregates"]["ppo"]["probability_of_improvement"]["motif+criticality"]
+    assert (improvement["estimate"], improvement["envs"]) == (3.5 / 4, 1)
 
     md = (out / "report.md").read_text()
     assert (

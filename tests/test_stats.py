@@ -75,3 +75,16 @@ def test_steps_to_score_against_a_loop():
             None,
         )
         assert stats.steps_to_score(range(len(returns)), returns, threshold, window) == expected
+
+
+def test_probability_of_improvement_by_hand():
+    # task A: variant (3, 5) against baseline (4, 4): pairs 3<4, 3<4, 5>4, 5>4 -> 0.5
+    # task B: variant (2,) against baseline (1, 2, 9): 2>1, tie (0.5), 2<9 -> 1.5 / 3 = 0.5
+    # task C: variant (7, 8) against baseline (1,): all higher -> 1.0
+    result = stats.probability_of_improvement([[3, 5], [2], [7, 8]], [[4, 4], [1, 2, 9], [1]], reps=500)
+    assert result["estimate"] == pytest.approx((0.5 + 0.5 + 1.0) / 3)
+    assert result["low"] <= result["estimate"] <= result["high"]
+    one_sided = stats.probability_of_improvement([[10, 11]], [[1, 2, 3]], reps=200)
+    assert one_sided == {"estimate": 1.0, "low": 1.0, "high": 1.0}  # no resample can change the order
+    with pytest.raises(ValueError):
+        stats.probability_of_improvement([[1.0]], [[1.0], [2.0]])
