@@ -27,7 +27,7 @@ run() {  # run NAME SCRIPT FLAGS...: one run in $out, its log there too
      > "$name.log" 2>&1) || echo "$name failed: $out/$name.log" >&2
 }
 reference() {  # reference LOG: the feed-forward PPO (seed 1) in $out, its log $out/LOG
-  (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" 1 "$steps" > "$1" 2>&1)
+  (cd "$out" && python "$OLDPWD/benchmarks/ppo_mlp_reference.py" --seed 1 --total-timesteps "$steps" > "$1" 2>&1)
 }
 ppo=(algos/ppo_crit.py --total-timesteps "$steps"); vpg=(algos/vpg_crit.py --total-timesteps "$steps")
 cpu=(--preset cpu --total-timesteps "$off" --eval-every 0)
