@@ -1,4 +1,4 @@
-"""benchmarks/summarize.py's readers of logged scalars, against hand-worked series."""
+"""benchmarks/tables/summarize.py's readers of logged scalars, against hand-worked series."""
 
 import importlib.util
 import pathlib
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 
 spec = importlib.util.spec_from_file_location(
-    "summarize", pathlib.Path(__file__).parents[1] / "benchmarks" / "summarize.py"
+    "summarize", pathlib.Path(__file__).parents[1] / "benchmarks" / "tables" / "summarize.py"
 )
 summarize = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(summarize)
@@ -35,7 +35,7 @@ def test_steps_to_is_the_first_full_window_at_the_threshold():
 
 
 def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
-    """benchmarks/seed_intervals.py: a finished run on disk replaces its CSV row, an unfinished one
+    """benchmarks/tables/seed_intervals.py: a finished run on disk replaces its CSV row, an unfinished one
     and another task's are left out, the interval is mean +- t(0.975, n-1) s / sqrt(n)
     (t = 12.706 at n = 2), and --record appends what the CSV lacks."""
     import json
@@ -43,7 +43,7 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
     from torch.utils.tensorboard import SummaryWriter
 
     spec = importlib.util.spec_from_file_location(
-        "seed_intervals", pathlib.Path(__file__).parents[1] / "benchmarks" / "seed_intervals.py"
+        "seed_intervals", pathlib.Path(__file__).parents[1] / "benchmarks" / "tables" / "seed_intervals.py"
     )
     seed_intervals = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(seed_intervals)

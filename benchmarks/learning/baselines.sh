@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Recurrent PPO at its defaults against the feed-forward reference with CleanRL's settings
+# (benchmarks/learning/ppo_mlp_reference.py) on the paper's headline MuJoCo tasks, 1M steps, and recurrent
+# PPO against --no-memory on the masked ones. Two runs at a time, one thread each; a sweep skips
+# finished runs, so any line can be rerun to continue.
+#
+#   bash benchmarks/learning/baselines.sh full [SEEDS]      # recurrent PPO, five full-state tasks
+#   bash benchmarks/learning/baselines.sh reference [SEEDS] # the feed-forward reference on the same tasks
+#   bash benchmarks/learning/baselines.sh masked [SEEDS]    # -P / -V tasks: recurrent and --no-memory
+#   python benchmarks/tables/baselines.py --record        # the table, and the seeds into recorded_baselines.csv
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+SEEDS=${2:-1-3}
+STEPS=${STEPS:-1000000}
+FULL="HalfCheetah-v5 Hopper-v5 Walker2d-v5 Ant-v5 InvertedDoublePendulum-v5"
+MASKED="cleancrit/HalfCheetah-P-v5 cleancrit/Hopper-P-v5 cleancrit/Walker2d-P-v5 cleancrit/HalfCheetah-V-v5"
+
+sweep() {  # sweep SUFFIX ENVS... [-- flags]
+  local suffix=$1; shift
+  python -m cleancrit.sweep --algos ppo --variants vanilla --seeds "$SEEDS" --total-timesteps "$STEPS" \
+    --workers 2 --threads-per-run 1 --exp-suffix "$suffix" --env-ids "$@"
+}
+
+case ${1:-} in
+  full) sweep _baseline $FULL ;;
+  masked) sweep _baseline $MASKED
+          sweep _baseline_nomem $MASKED -- --no-memory ;;
+  reference)
+    for env in $FULL; do
+      python - "$SEEDS" <<'PY' | while read -r seed; do echo "$env $seed"; done
+import sys
+from cleancrit.sweep import parse_seeds
+print("\n".join(map(str, parse_seeds(sys.argv[1]))))
+PY
+    done | xargs -P 2 -L 1 bash -c 'ls -d runs/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
+      OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' \
+      > "runs/reference_${0//\//-}_$1.log" 2>&1' ;;
+  *) echo "usage: $0 full|reference|masked [SEEDS]" >&2; exit 2 ;;
+esac

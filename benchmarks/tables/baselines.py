@@ -1,0 +1,117 @@
+"""The baselines table: recurrent PPO against the feed-forward reference and CleanRL's published
+numbers, with the anchor's statistic (each seed's mean of its last 100 training episodes, then
+mean +- std over seeds).
+
+    python benchmarks/tables/baselines.py [--runs-dir runs] [--record]
+
+Groups are (env, exp name): the sweep's ppo_vanilla_baseline and ppo_vanilla_baseline_nomem,
+and benchmarks/learning/ppo_mlp_reference.py's ppo_mlp_reference. Per seed: the last-100 mean, the
+mean-20 at 50k, 150k, 500k and 1M steps (cleancrit.report's return at a step) and the training
+seconds. ``--record`` appends the finished seeds that the CSV lacks to
+benchmarks/recorded_baselines.csv, whose rows stand in for run directories no longer on disk.
+"""
+
+import csv
+import dataclasses
+import math
+import os
+import platform
+
+import numpy as np
+import tyro
+
+from cleancrit import report
+
+GROUPS = ("ppo_vanilla_baseline", "ppo_vanilla_baseline_nomem", "ppo_mlp_reference")
+AT = (50_000, 150_000, 500_000, 1_000_000)
+# CleanRL's ppo_continuous_action.py, MuJoCo v4, 1M steps, 3 seeds: last-100 mean, mean +- std
+# over seeds (its docs/benchmark/ppo_continuous_action.md)
+CLEANRL = {"HalfCheetah": (1442, 46), "Walker2d": (2288, 572), "Hopper": (2383, 272), "InvertedPendulum": (963, 22)}
+FIELDS = ("env_id", "exp_name", "seed", "last100", *(f"mean20_at_{s // 1000}k" for s in AT), "train_s", "cpu")
+
+
+@dataclasses.dataclass
+class Args:
+    runs_dir: str = "runs"
+    """folder of run directories"""
+    recorded: str = "benchmarks/recorded_baselines.csv"
+    """per-seed figures of earlier runs (empty string: runs/ only)"""
+    record: bool = False
+    """append the finished runs on disk that the CSV lacks to it"""
+
+
+def cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            model = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        model = platform.processor() or "unknown"
+    return "AMD EPYC" if "EPYC" in model else "Intel Xeon" if "Xeon" in model else model
+
+
+def seed_row(run: report.Run) -> dict:
+    series = run.scalars.get(report.RETURN_TAG)
+    last100 = float(series.values[-100:].mean()) if series is not None and len(series.values) else math.nan
+    row = {"env_id": run.env_id, "exp_name": run.exp_name, "seed": run.seed, "last100": last100}
+    for step in AT:
+        row[f"mean20_at_{step // 1000}k"] = report.run_return(run, step, 20)
+    return row | {"train_s": run.training_seconds(), "cpu": cpu_name()}
+
+
+def read_recorded(path: str) -> list[dict]:
+    if not path or not os.path.exists(path):
+        return []
+    with open(path) as f:
+        return [
+            {k: (v if k in ("env_id", "exp_name", "cpu") else float(v) if v else math.nan) for k, v in row.items()}
+            for row in csv.DictReader(f)
+        ]
+
+
+def mean_std(values) -> str:
+    v = np.array([x for x in values if np.isfinite(x)])
+    if not len(v):
+        return "-"
+    return f"{v.mean():.0f}" + (f" +- {v.std(ddof=1):.0f}" if len(v) > 1 else "") + f" (n={len(v)})"
+
+
+def main(args: Args) -> int:
+    try:
+        paths = report.find_runs(args.runs_dir, "*__ppo_*")
+    except report.ReportError:
+        paths = []
+    runs = [r for r in map(report.load_run, paths) if r is not None and r.finished and r.exp_name in GROUPS]
+    on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
+    recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
+    rows = recorded | on_disk  # a run on disk replaces its recorded row
+    if args.record:
+        new = [row for key, row in sorted(on_disk.items()) if key not in recorded]
+        exists = os.path.exists(args.recorded)
+        with open(args.recorded, "a", newline="") as f:
+            writer = csv.DictWriter(f, FIELDS)
+            if not exists:
+                writer.writeheader()
+            writer.writerows(new)
+        print(f"recorded {len(new)} seeds in {args.recorded}")
+    print(
+        "| task | group | seeds | last-100 mean | "
+        + " | ".join(f"mean-20 at {s // 1000}k" for s in AT)
+        + " | train s | CleanRL (v4, 1M) |\n|"
+        + "---|" * (6 + len(AT))
+    )
+    for env in sorted({k[0] for k in rows}):
+        anchor = CLEANRL.get(env.split("/")[-1].split("-")[0])
+        for group in GROUPS:
+            seeds = [row for (e, g, _), row in sorted(rows.items()) if e == env and g == group]
+            if not seeds:
+                continue
+            cells = [mean_std([r["last100"] for r in seeds])]
+            cells += [mean_std([r[f"mean20_at_{s // 1000}k"] for r in seeds]) for s in AT]
+            cells.append(mean_std([r["train_s"] for r in seeds]))
+            cleanrl = f"{anchor[0]} +- {anchor[1]}" if anchor and group != "ppo_vanilla_baseline_nomem" else ""
+            print(f"| {env} | {group} | {len(seeds)} | " + " | ".join(cells) + f" | {cleanrl} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(tyro.cli(Args)))

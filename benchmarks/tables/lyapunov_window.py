@@ -1,0 +1,51 @@
+"""crit/lyapunov_max over the second half of each run (the Lyapunov mode's done-when: within
+0.05 of its target there): mean, largest distance from a target, and the first and last values.
+
+    python benchmarks/tables/lyapunov_window.py --pattern "runs/InvertedPendulum-v5__ppo_lyapunov_dr*" --target 0
+"""
+
+import dataclasses
+import glob
+import os
+
+import numpy as np
+import tyro
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+
+@dataclasses.dataclass
+class Args:
+    pattern: str
+    """glob of run directories"""
+    target: float = 0.0
+    """the exponent the distances are measured from"""
+    tag: str = "crit/lyapunov_max"
+    """the scalar to read (crit/lyap_estimate: the training estimate)"""
+
+
+def second_half(acc: EventAccumulator, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """All values of ``tag`` and those logged at or after half the run's last step; None when
+    the run did not log it."""
+    if tag not in acc.Tags()["scalars"]:
+        return None
+    events = acc.Scalars(tag)
+    steps, values = np.array([e.step for e in events]), np.array([e.value for e in events])
+    return values, values[steps >= steps.max() / 2]
+
+
+def main(args: Args):
+    print(f"| run | {args.tag} first -> last | second-half mean | largest |value - {args.target:g}| there | points |")
+    print("|-|-|-|-|-|")
+    for d in sorted(glob.glob(args.pattern)):
+        read = second_half(EventAccumulator(d).Reload(), args.tag)
+        if read is None:
+            continue
+        values, half = read
+        print(
+            f"| {os.path.basename(d)} | {values[0]:+.3f} -> {values[-1]:+.3f} | {half.mean():+.3f} | "
+            f"{np.abs(half - args.target).max():.3f} | {len(half)} |"
+        )
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
