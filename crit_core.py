@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import torch
 from torch import nn
@@ -48,6 +48,25 @@ REG_OPTIMIZERS = ("shared", "separate", "sgd")
 # --------------------------------------------------------------------------------------
 # 1. The recurrent core
 # --------------------------------------------------------------------------------------
+class CoreOutput(NamedTuple):
+    """What ``ResidualRNN.forward`` returns; the fields not asked for are None."""
+
+    states: torch.Tensor
+    """[T, B, N]: the state after each step"""
+    last: torch.Tensor
+    """[B, N]: the state after the last step"""
+    preact: torch.Tensor | None = None
+    """[T, B, N]: the pre-activations W h + U x + b (``return_preact`` or ``return_trace``)"""
+    prev: torch.Tensor | None = None
+    """[T, B, N]: the state each step started from (``return_trace``)"""
+
+    @property
+    def trace(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(pre-activations, the state each step started from): what
+        ``Regularizer.lyapunov_loss`` reads."""
+        return self.preact, self.prev
+
+
 class ResidualRNN(nn.Module):
     """Batched recurrent core ``h' = h + dt * tanh(W h + U x + b)`` (paper Eq. 3-4).
 
@@ -121,19 +140,21 @@ class ResidualRNN(nn.Module):
         starts: torch.Tensor | None = None,
         return_preact: bool = False,
         return_trace: bool = False,
-    ):
+    ) -> CoreOutput:
         """Run a sequence. x: [T, B, input], h: [B, N] state before the first step,
         starts: [T, B] true where an episode begins at that step (state reset to zero before
-        it). Returns (states [T, B, N], last state [B, N]) and, if asked, the pre-activations
-        [T, B, N]; ``return_trace`` returns (pre-activations, the state each step started
-        from) instead, what ``Regularizer.lyapunov_loss`` reads: without gradient, unless
-        ``return_preact`` is asked too (the plain loop, whose every output has one)."""
+        it). Returns a ``CoreOutput``: the states and the last state, with the pre-activations
+        if ``return_preact`` or ``return_trace`` is asked, and with ``return_trace`` also the
+        state each step started from (the trace ``Regularizer.lyapunov_loss`` reads: without
+        gradient, unless ``return_preact`` is asked too, which runs the plain loop)."""
         drive = x @ self.weight_ih.T + self.bias  # all input projections in one product
         keep = None if starts is None else (1.0 - starts.to(h.dtype)).unsqueeze(-1)  # 0 resets
         if torch.is_grad_enabled() and not return_preact:
             out = _Unroll.apply(drive, h, self.weight_hh, keep, self.dt, self.cell == "residual", return_trace)
-            states = out[0] if return_trace else out
-            return (states, states[-1]) + ((out[1:],) if return_trace else ())
+            if return_trace:
+                states, preacts, prevs = out
+                return CoreOutput(states, states[-1], preacts, prevs)
+            return CoreOutput(out, out[-1])
         W_T = self.weight_hh.T
         states, preacts, prevs = [], [], []
         for t in range(x.shape[0]):  # few ops per step: a sequential loop is overhead-bound
@@ -146,10 +167,12 @@ class ResidualRNN(nn.Module):
             states.append(h)
             if return_preact or return_trace:
                 preacts.append(a)
-        out = (torch.stack(states), h)
-        if return_trace:
-            return out + ((torch.stack(preacts), torch.stack(prevs)),)
-        return out + (torch.stack(preacts),) if return_preact else out
+        return CoreOutput(
+            torch.stack(states),
+            h,
+            torch.stack(preacts) if return_preact or return_trace else None,
+            torch.stack(prevs) if return_trace else None,
+        )
 
 
 def _scale_to_radius(W: torch.Tensor, radius: float, dt: float, cell: str) -> torch.Tensor:

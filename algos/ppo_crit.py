@@ -288,10 +288,8 @@ class Agent(nn.Module):
         update = self.readout == "update"  # the pre-activations only when the head reads them
         # (pre-activations with their gradient: the plain loop, not the fused one)
         out = core(x, h, starts, return_preact=update, return_trace=with_trace)
-        states, h = out[:2]
-        if update:
-            states = torch.tanh(out[2][0] if with_trace else out[2])
-        return (states, h, out[2]) if with_trace else (states, h)
+        states = torch.tanh(out.preact) if update else out.states
+        return (states, out.last, out.trace) if with_trace else (states, out.last)
 
     def critic_features(self, x, h_c, starts=None):
         """The critic's features over a sequence of encoded observations and its last state."""

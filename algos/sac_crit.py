@@ -320,7 +320,8 @@ class Policy:
         h, prev_action = state
         prev_action = prev_action * (1.0 - starts)[:, None]
         reset = starts if self.args.memory else torch.ones_like(starts)
-        s, h = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
+        core_out = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
+        s, h = core_out.states, core_out.last
         action = self.actor.deterministic(s[0])
         return action.cpu().numpy(), (h, action)
 
@@ -471,7 +472,8 @@ def train(args: Args, resume: dict | None = None):
                 )
                 reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
                 entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
-                s, h = actor.core(x[None], h, reset[None])
+                core_out = actor.core(x[None], h, reset[None])
+                s, h = core_out.states, core_out.last
                 if not torch.isfinite(h).all():
                     what = "the observation" if not np.isfinite(obs).all() else "the actor's recurrent state"
                     raise FloatingPointError(f"{what} went non-finite at step {global_step}")

@@ -248,7 +248,8 @@ class Agent(nn.Module):
     def features(self, core, x, h, starts=None, with_trace=False):
         """Run one core over a sequence of encoded observations: (what the head reads, last
         state), and its trace (pre-activations, states each step started from) if asked."""
-        return core(x, h, starts, return_trace=with_trace)
+        out = core(x, h, starts, return_trace=with_trace)
+        return (out.states, out.last, out.trace) if with_trace else (out.states, out.last)
 
     def run_cores(self, obs, h_a, h_c, starts):
         """Encoder and both cores over a sequence: (actor features, critic features, last h_a, h_c)."""

@@ -40,12 +40,15 @@ def unroll(
 ):
     """States [T, B, N] of a recurrent core over a window, from ``h0`` (default zero), zeroed at
     ``starts``; with ``memory=False`` the state is zeroed before every step (no recurrence).
-    With ``return_preact`` or ``return_trace`` also the core's third output (ResidualRNN)."""
+    With ``return_preact`` also the pre-activations, with ``return_trace`` also the trace
+    (``CoreOutput.trace``)."""
     h0 = x.new_zeros(x.shape[1], core.hidden_size) if h0 is None else h0
     out = core(
         x, h0, starts if memory else torch.ones_like(starts), return_preact=return_preact, return_trace=return_trace
     )
-    return (out[0], out[2]) if return_preact or return_trace else out[0]
+    if return_trace:
+        return out.states, out.trace
+    return (out.states, out.preact) if return_preact else out.states
 
 
 def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:
@@ -54,8 +57,7 @@ def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = T
     This gives every TD target's next state in one batched step."""
     T, B, N = states.shape
     h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
-    s, _ = core(x_next.reshape(1, T * B, -1), h)
-    return s.reshape(T, B, N)
+    return core(x_next.reshape(1, T * B, -1), h).states.reshape(T, B, N)
 
 
 def next_states(

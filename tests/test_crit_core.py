@@ -194,9 +194,10 @@ def test_core_resets_and_shapes():
     x = torch.randn(5, 2, 3)
     starts = torch.zeros(5, 2)
     starts[2, 1] = 1
-    out, h = core(x, torch.ones(2, 16), starts)
+    result = core(x, torch.ones(2, 16), starts)
+    out, h = result.states, result.last
     assert out.shape == (5, 2, 16) and torch.equal(out[-1], h)
-    fresh, _ = core(x[2:, 1:], torch.zeros(1, 16))  # env 1 restarted at t = 2 from zeros
+    fresh = core(x[2:, 1:], torch.zeros(1, 16)).states  # env 1 restarted at t = 2 from zeros
     torch.testing.assert_close(out[2:, 1:], fresh)
     torch.testing.assert_close(
         out[1, 0], out[0, 0] + torch.tanh(out[0, 0] @ core.W.T + x[1, 0] @ core.weight_ih.T + core.bias)
@@ -551,8 +552,8 @@ def core_trace(core, seed, T=30, burn=20, B=4):
     h = torch.randn(B, core.hidden_size, generator=torch.Generator().manual_seed(seed), dtype=torch.float64)
     x = torch.zeros(burn + T, B, 1, dtype=torch.float64)
     with torch.no_grad():
-        _, h = core(x[:burn], h)
-    return core(x[burn:], h, return_trace=True)[2]
+        h = core(x[:burn], h).last
+    return core(x[burn:], h, return_trace=True).trace
 
 
 @pytest.mark.parametrize("gain,start", [(0.6, -0.5), (3.5, 0.3)])
@@ -631,21 +632,21 @@ def test_unroll_backward_matches_autograd_through_the_loop(cell):
         core.zero_grad()
         h0.grad = None
         out = core(x, h0, starts, return_preact=use_loop)  # pre-activations asked: the plain loop
-        ((out[0] * weights).sum() + out[1].square().sum()).backward()
+        ((out.states * weights).sum() + out.last.square().sum()).backward()
         return [p.grad.clone() for p in core.parameters()] + [h0.grad.clone()]
 
     for fused, loop in zip(grads(False), grads(True)):
         assert torch.allclose(fused, loop, rtol=1e-12, atol=1e-12)
     for s in (starts, None):  # the fused forward (gradient on) gives the loop's states bit for bit
         with torch.no_grad():
-            loop_states = core(x, h0, s)[0]
-        assert torch.equal(core(x, h0, s)[0].detach(), loop_states)
+            loop_states = core(x, h0, s).states
+        assert torch.equal(core(x, h0, s).states.detach(), loop_states)
     with torch.no_grad():
-        loop_trace = core(x, h0, starts, return_trace=True)[2]  # no gradient: the plain loop
-    fused_trace = core(x, h0, starts, return_trace=True)[2]  # the Lyapunov mode's trace, fused
+        loop_trace = core(x, h0, starts, return_trace=True).trace  # no gradient: the plain loop
+    fused_trace = core(x, h0, starts, return_trace=True).trace  # the Lyapunov mode's trace, fused
     assert all(torch.equal(f, l) and not f.requires_grad for f, l in zip(fused_trace, loop_trace))
     # pre-activations a head reads (PPO's --readout update) keep their gradient, trace or not
-    assert core(x, h0, starts, return_preact=True, return_trace=True)[2][0].requires_grad
+    assert core(x, h0, starts, return_preact=True, return_trace=True).preact.requires_grad
     keep = (1 - starts).unsqueeze(-1)
     drive = torch.randn(6, 4, 12, dtype=torch.float64, requires_grad=True)
     W = core.weight_hh.detach().clone().requires_grad_(True)

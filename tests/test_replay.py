@@ -149,7 +149,8 @@ def test_stored_actor_states_line_up_and_replay_the_acting_states():
         obs = torch.randn(2, 2)
         reset = torch.as_tensor(start)
         entering = (h * ~reset[:, None]).numpy()
-        s, h = core(obs[None], h, reset[None].float())
+        core_out = core(obs[None], h, reset[None].float())
+        s, h = core_out.states, core_out.last
         acting.append(s[0])
         tag = np.array([2 * g, 2 * g + 1])  # the reward field names the step and the stream
         rb.add(

@@ -17,7 +17,7 @@ def settle_gap(core, steps=60):
     torch.manual_seed(0)
     x = torch.randn(1, 1, core.input_size).expand(steps, 1, core.input_size)
     with torch.no_grad():
-        s, _ = core(x, torch.zeros(1, core.hidden_size))
+        s = core(x, torch.zeros(1, core.hidden_size)).states
     return float((s[-1] - s[-2]).abs().max())
 
 

@@ -48,7 +48,7 @@ def time_size(N: int, args: Args) -> tuple[float, float]:
     lyap_cfg = crit_core.CritConfig(crit=True, crit_mode="lyapunov", reg_every=1, lyap_vectors=args.lyap_vectors)
     lyap = crit_core.Regularizer(W, lyap_cfg, lr=3e-4)
     with torch.no_grad():  # the loss reads the trace detached (one-step gradient)
-        _, _, trace = core(torch.randn(args.seq_len, args.batch, 4), torch.zeros(args.batch, N), return_trace=True)
+        trace = core(torch.randn(args.seq_len, args.batch, 4), torch.zeros(args.batch, N), return_trace=True).trace
 
     def motif_call():
         motif.before_step(0)  # the shared-Adam mode: loss, backward into W.grad

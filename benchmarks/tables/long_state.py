@@ -49,7 +49,7 @@ def probe(run_dir: str, checkpoint: str) -> str:
     gaps = []
     with torch.no_grad():
         for t in range(window - 1, len(h)):
-            s, _ = actor.core(x[t - window + 1 : t + 1], torch.zeros(1, actor.core.hidden_size))
+            s = actor.core(x[t - window + 1 : t + 1], torch.zeros(1, actor.core.hidden_size)).states
             gaps.append(float((act(s[-1]) - act(h[t : t + 1])).abs().max() / actor.scale.max()))
     gap = f"max {max(gaps):.3f} mean {np.mean(gaps):.3f}" if gaps else "n/a (episode shorter than a window)"
     return (
