@@ -5,7 +5,7 @@
 #
 #   bash benchmarks/learning/eq18_lead.sh ip         # InvertedPendulum-v5, 100k steps: vanilla | eq18
 #   bash benchmarks/learning/eq18_lead.sh cartpole   # cleancrit/CartPoleNoVel-v1, 150k steps, 4 epochs, entropy 0.01
-#   bash benchmarks/learning/eq18_lead.sh ablations  # InvertedPendulum-v5: criticality_eq18 | motif | mutual, two at a time
+#   bash benchmarks/learning/eq18_lead.sh ablations  # InvertedPendulum-v5: criticality_eq18 | mutual, then motif
 #   SEEDS=1-3 RUNS_DIR=/tmp/r bash benchmarks/learning/eq18_lead.sh ip
 #   python benchmarks/tables/paired.py --env-id InvertedPendulum-v5 --threshold 900 \
 #       --baseline ppo_vanilla_eq18lead --include "*_eq18lead"   # the paired tables
@@ -32,6 +32,6 @@ side_by_side() {  # side_by_side ENV STEPS [flags] < variants, one a line
 case ${1:-} in
   ip) printf '%s\n' vanilla eq18 | side_by_side InvertedPendulum-v5 100000 ;;
   cartpole) printf '%s\n' vanilla eq18 | side_by_side cleancrit/CartPoleNoVel-v1 150000 --update-epochs 4 --ent-coef 0.01 ;;
-  ablations) printf '%s\n' criticality_eq18 motif mutual | side_by_side InvertedPendulum-v5 100000 ;;
+  ablations) printf '%s\n' criticality_eq18 mutual motif | side_by_side InvertedPendulum-v5 100000 ;;
   *) echo "usage: $0 ip | cartpole | ablations" >&2; exit 2 ;;
 esac
