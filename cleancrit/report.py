@@ -819,12 +819,10 @@ DEFINITIONS = """\
 """
 
 
-def write_report(groups: list[Group], args: Args, notes: list[str], skipped: list[str]) -> str:
-    os.makedirs(args.out, exist_ok=True)
-    numbers = tables(groups, args, notes)
-    aggregate = aggregates(groups, args, notes)
-    pct = args.halfway * 100
-    for g in groups:  # what is uneven inside a group
+def uneven_notes(groups: list[Group], args: Args, notes: list[str]) -> None:
+    """Append to ``notes`` what is uneven inside each group: single seeds, stopped runs,
+    lengths, configs, missing tags."""
+    for g in groups:
         who = f"{g.algo} {g.env_id} {g.label}"
         if len(g.runs) == 1:
             notes.append(f"{who}: a single seed ({g.runs[0].seed}); no std or band")
@@ -870,25 +868,10 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
             if lacking:
                 notes.append(f"{who}: seed(s) {', '.join(lacking)} logged no {tag}")
 
-    lines = [
-        "# cleancrit report",
-        "",
-        f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
-        + ("" if args.include == "*" else f" matching `{args.include}`")
-        + ".",
-        "",
-        "## Definitions",
-        "",
-        DEFINITIONS.format(
-            window=args.window, tag=args.return_tag, pct=pct, halfway=args.halfway, reps=args.bootstrap_reps
-        ),
-        "",
-    ]
-    body: list[str] = ["## Learning curves (Fig. 4, Fig. 8)", ""]
-    learning_figures(groups, args, body)
-    body += ["## Ablation (Fig. 7)", ""]
-    ablation_figures(groups, args, body)
 
+def returns_section(numbers: dict, pct: float) -> list[str]:
+    """The final return and the return at the halfway point against vanilla."""
+    body: list[str] = []
     body += [
         "## Returns and change against vanilla",
         "",
@@ -902,6 +885,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
             f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | {fmt_pct(row['halfway_change_pct'])} | "
             f"{fmt(row['training_time_s'], 0)} |"
         )
+    return body
+
+
+def table1_section(numbers: dict) -> list[str]:
+    """Table 1: steps and seconds to the lower converged score."""
+    body: list[str] = []
     body += ["", "## Time and steps to the lower converged score (Table 1)", ""]
     if numbers["comparisons"]:
         body += [
@@ -918,6 +907,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
     else:
         body.append("No group has a vanilla group of the same algorithm and env to compare with.")
 
+    return body
+
+
+def table2_section(numbers: dict) -> list[str]:
+    """Table 2: the motif proportions, first -> last."""
+    body: list[str] = []
     body += [
         "",
         "## Motif proportions, first -> last logged value (Table 2)",
@@ -929,6 +924,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         cells = [f"{fmt(row['motifs'][t]['first'], 4)} -> {fmt(row['motifs'][t]['last'], 4)}" for t in MOTIF_TAGS]
         body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | " + " | ".join(cells) + " |")
 
+    return body
+
+
+def dose_response_section(groups: list[Group], numbers: dict, args: Args) -> list[str]:
+    """The dose-response table and figure (cleancrit.dose); its numbers go into ``numbers``."""
+    body: list[str] = []
     body += [
         "",
         "## Dose-response",
@@ -948,6 +949,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
     )
     body += dose_lines or ["No algorithm and env has a baseline and two regularized groups.", ""]
 
+    return body
+
+
+def spectral_section(groups: list[Group], numbers: dict, args: Args, notes: list[str]) -> list[str]:
+    """Fig. 6: the spectral figures and their first -> last table."""
+    body: list[str] = []
     body += ["", "## Spectral radius, Lyapunov exponent, violation (Fig. 6)", ""]
     criticality_figures(groups, args, body, notes)
     body += [
@@ -962,6 +969,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         body.append(f"| {row['algo']} | {row['env_id']} | {row['label']} | " + " | ".join(cells) + " |")
     body.append("")
 
+    return body
+
+
+def scatter_section(groups: list[Group], args: Args, notes: list[str]) -> list[str]:
+    """Fig. 5: each group's motif scatter before and after training (one seed), written as PNGs."""
+    body: list[str] = []
     body += [
         "## Motif scatter before and after training (Fig. 5)",
         "",
@@ -992,6 +1005,12 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         )
         body += [f"**{g.algo} {g.env_id} {g.label}**, seed {run.seed}{share}", "", " ".join(cells), ""]
 
+    return body
+
+
+def aggregate_section(aggregate: dict, args: Args, pct: float) -> list[str]:
+    """The aggregate scores across envs and the probability of improvement over vanilla."""
+    body: list[str] = []
     body += ["## Aggregate scores across envs (rliable-style)", ""]
     for algo, entry in aggregate.items():
         body += [
@@ -1021,6 +1040,40 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
             ]
             body.append("")
 
+    return body
+
+
+def write_report(groups: list[Group], args: Args, notes: list[str], skipped: list[str]) -> str:
+    os.makedirs(args.out, exist_ok=True)
+    numbers = tables(groups, args, notes)
+    aggregate = aggregates(groups, args, notes)
+    pct = args.halfway * 100
+    uneven_notes(groups, args, notes)
+    lines = [
+        "# cleancrit report",
+        "",
+        f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
+        + ("" if args.include == "*" else f" matching `{args.include}`")
+        + ".",
+        "",
+        "## Definitions",
+        "",
+        DEFINITIONS.format(
+            window=args.window, tag=args.return_tag, pct=pct, halfway=args.halfway, reps=args.bootstrap_reps
+        ),
+        "",
+    ]
+    body: list[str] = ["## Learning curves (Fig. 4, Fig. 8)", ""]
+    learning_figures(groups, args, body)
+    body += ["## Ablation (Fig. 7)", ""]
+    ablation_figures(groups, args, body)
+    body += returns_section(numbers, pct)
+    body += table1_section(numbers)
+    body += table2_section(numbers)
+    body += dose_response_section(groups, numbers, args)
+    body += spectral_section(groups, numbers, args, notes)  # notes: the figures' missing tags
+    body += scatter_section(groups, args, notes)
+    body += aggregate_section(aggregate, args, pct)
     lines += ["## What is missing or uneven", ""]
     lines += (
         [f"- {n}" for n in notes + skipped]
