@@ -2,9 +2,10 @@
 
 import importlib.util
 import pathlib
-from types import SimpleNamespace
 
 import numpy as np
+
+from cleancrit import report
 
 spec = importlib.util.spec_from_file_location(
     "summarize", pathlib.Path(__file__).parents[1] / "benchmarks" / "tables" / "summarize.py"
@@ -14,15 +15,16 @@ spec.loader.exec_module(summarize)
 
 
 def series(pairs):
-    return [SimpleNamespace(step=s, value=v, wall_time=0.0) for s, v in pairs]
+    steps, values = zip(*pairs)
+    return report.Series(np.array(steps), np.array(values, dtype=float), np.zeros(len(steps)))
 
 
 def test_at_reads_only_steps_up_to_the_query():
     """--at's eval (a window of 1) and rolling mean, through cleancrit.report.return_at."""
-    ev = summarize.series(series([(5000, 10.0), (10000, 500.0), (15000, 1000.0)]))
+    ev = series([(5000, 10.0), (10000, 500.0), (15000, 1000.0)])
     assert list(summarize.return_at(ev, [12000, 15000], 1)) == [500.0, 1000.0]
     assert np.isnan(summarize.return_at(ev, [4999], 1)[0])
-    rets = summarize.series(series([(100, 1.0), (200, 2.0), (300, 3.0), (400, 10.0)]))
+    rets = series([(100, 1.0), (200, 2.0), (300, 3.0), (400, 10.0)])
     assert summarize.return_at(rets, [350], 2)[0] == 2.5  # episodes at 200 and 300
     assert summarize.return_at(rets, [400], 20)[0] == 4.0  # fewer than the window: all of them
     assert np.isnan(summarize.return_at(rets, [50], 2)[0])

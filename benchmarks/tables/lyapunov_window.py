@@ -10,7 +10,8 @@ import os
 
 import numpy as np
 import tyro
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from cleancrit import report
 
 
 @dataclasses.dataclass
@@ -23,21 +24,21 @@ class Args:
     """the scalar to read (crit/lyap_estimate: the training estimate)"""
 
 
-def second_half(acc: EventAccumulator, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """All values of ``tag`` and those logged at or after half the run's last step; None when
+def second_half(run: report.Run, tag: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """All values of ``tag`` and those logged at or after half its last logged step; None when
     the run did not log it."""
-    if tag not in acc.Tags()["scalars"]:
+    series = run.scalars.get(tag)
+    if series is None or not len(series.steps):
         return None
-    events = acc.Scalars(tag)
-    steps, values = np.array([e.step for e in events]), np.array([e.value for e in events])
-    return values, values[steps >= steps.max() / 2]
+    return series.values, series.values[series.steps >= series.steps.max() / 2]
 
 
 def main(args: Args):
     print(f"| run | {args.tag} first -> last | second-half mean | largest |value - {args.target:g}| there | points |")
     print("|-|-|-|-|-|")
     for d in sorted(glob.glob(args.pattern)):
-        read = second_half(EventAccumulator(d).Reload(), args.tag)
+        run = report.load_run(d) if os.path.isdir(d) else None
+        read = None if run is None else second_half(run, args.tag)
         if read is None:
             continue
         values, half = read

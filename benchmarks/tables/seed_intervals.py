@@ -17,21 +17,17 @@ import csv
 import dataclasses
 import fnmatch
 import glob
-import json
 import math
 import os
 import platform
 import sys
 
-import numpy as np
 import tyro
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cleancrit import stats
+from cleancrit import report, stats
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from lyapunov_window import second_half  # noqa: E402
-from summarize import steps_to  # noqa: E402  (the score rule of the other tables)
 
 
 @dataclasses.dataclass
@@ -68,33 +64,30 @@ class Seed:
     lyap_last: float = math.nan  # crit/lyapunov_max's last value
 
 
-def second_half_mean(acc: EventAccumulator, tag: str) -> float:
-    read = second_half(acc, tag)
+def second_half_mean(run: report.Run, tag: str) -> float:
+    read = second_half(run, tag)
     return math.nan if read is None else float(read[1].mean())
 
 
 def from_run(path: str, env_id: str, threshold: float, window: int) -> Seed | None:
-    with open(os.path.join(path, "config.json")) as f:
-        config = json.load(f)
-    acc = EventAccumulator(path).Reload()
-    if "charts/episodic_return" not in acc.Tags()["scalars"] or config["env_id"] != env_id:
+    run = report.load_run(path)
+    if run is None or "charts/episodic_return" not in run.scalars or run.env_id != env_id:
         return None
-    events = acc.Scalars("charts/episodic_return")
-    returns = np.array([e.value for e in events])
+    series = run.scalars["charts/episodic_return"]
+    returns = series.values
     best = max(returns[max(0, i + 1 - window) : i + 1].mean() for i in range(len(returns)))  # as summarize.py
-    hit = steps_to(events, threshold, window)
+    hit = stats.steps_to_score(series.steps, returns, threshold, window)
+    lyap = run.scalars.get("crit/lyapunov_max")
     return Seed(
-        exp_name=config["exp_name"],
-        seed=int(config["seed"]),
-        steps_to=float(hit) if hit is not None else math.nan,
+        exp_name=run.exp_name,
+        seed=run.seed,
+        steps_to=float(series.steps[hit]) if hit is not None else math.nan,
         final=float(returns[-window:].mean()),
         best=float(best),
-        lyap_half=second_half_mean(acc, "crit/lyapunov_max"),
-        estimate_half=second_half_mean(acc, "crit/lyap_estimate"),
+        lyap_half=second_half_mean(run, "crit/lyapunov_max"),
+        estimate_half=second_half_mean(run, "crit/lyap_estimate"),
         source="runs",
-        lyap_last=acc.Scalars("crit/lyapunov_max")[-1].value
-        if "crit/lyapunov_max" in acc.Tags()["scalars"]
-        else math.nan,
+        lyap_last=float(lyap.values[-1]) if lyap is not None and len(lyap.values) else math.nan,
     )
 
 

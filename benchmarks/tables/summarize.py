@@ -12,15 +12,13 @@ latest evaluation at or before it and the mean of the last `window` episodes fin
 
 import dataclasses
 import glob
-import json
 import os
 
 import numpy as np
 import tyro
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cleancrit import stats
-from cleancrit.report import Series, return_at
+from cleancrit import report, stats
+from cleancrit.report import return_at
 
 
 @dataclasses.dataclass
@@ -37,19 +35,10 @@ class Args:
     """steps at which to report the latest evaluation and the rolling mean (e.g. Fig. 8's 50%)"""
 
 
-def steps_to(returns, threshold, window):
-    """The step of cleancrit.stats.steps_to_score over TensorBoard episodic-return events."""
-    hit = stats.steps_to_score([e.step for e in returns], [e.value for e in returns], threshold, window)
-    return None if hit is None else returns[hit].step
-
-
-def series(scalars):
-    """TensorBoard scalar events as cleancrit.report's Series, for its return_at."""
-    return Series(
-        np.array([e.step for e in scalars]),
-        np.array([e.value for e in scalars], dtype=float),
-        np.array([e.wall_time for e in scalars]),
-    )
+def steps_to(returns: report.Series, threshold, window):
+    """The step of cleancrit.stats.steps_to_score over an episodic-return series (None: never)."""
+    hit = stats.steps_to_score(returns.steps, returns.values, threshold, window)
+    return None if hit is None else int(returns.steps[hit])
 
 
 def main(args: Args):
@@ -59,54 +48,51 @@ def main(args: Args):
         f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|"
     )
     for d in sorted(glob.glob(args.pattern)):
-        if not os.path.isdir(d):
+        run = report.load_run(d) if os.path.isdir(d) else None
+        if run is None:
             continue
-        ea = EventAccumulator(d)
-        ea.Reload()
-        tags = set(ea.Tags()["scalars"])
+        tags = set(run.scalars)
         needed = {"charts/episodic_return", "charts/SPS", "crit/mean_violation", "crit/rho_I_plus_dtW"}
         if not needed <= tags:
             print(f"| {os.path.basename(d)} | missing tags: {', '.join(sorted(needed - tags))} | | | | | | |")
             continue
-        rets = ea.Scalars("charts/episodic_return")
+        rets = run.scalars["charts/episodic_return"]
         hit = steps_to(rets, args.threshold, args.window)
-        final = np.mean([e.value for e in rets[-args.window :]])
-        values = np.array([e.value for e in rets])
+        values = rets.values
+        final = np.mean(values[-args.window :])
         best = max(values[max(0, i + 1 - args.window) : i + 1].mean() for i in range(len(values)))
-        sps = ea.Scalars("charts/SPS")[-1].value
-        p = [ea.Scalars(f"crit/p{m}") for m in (4, 5, 9, 10)]
-        props = " ".join(f"{s[0].value:.4f}" for s in p) + " -> " + " ".join(f"{s[-1].value:.4f}" for s in p)
-        v = ea.Scalars("crit/mean_violation")
-        viol = f"{v[0].value:.3g} -> {v[-1].value:.3g} ({v[0].value / max(v[-1].value, 1e-30):.2f}x)"
-        rho = ea.Scalars("crit/rho_I_plus_dtW")[-1].value
-        lyap = ea.Scalars("crit/lyapunov_max")[-1].value if "crit/lyapunov_max" in tags else float("nan")
+        sps = run.scalars["charts/SPS"].values[-1]
+        p = [run.scalars[f"crit/p{m}"].values for m in (4, 5, 9, 10)]
+        props = " ".join(f"{s[0]:.4f}" for s in p) + " -> " + " ".join(f"{s[-1]:.4f}" for s in p)
+        v = run.scalars["crit/mean_violation"].values
+        viol = f"{v[0]:.3g} -> {v[-1]:.3g} ({v[0] / max(v[-1], 1e-30):.2f}x)"
+        rho = run.scalars["crit/rho_I_plus_dtW"].values[-1]
+        lyap = run.scalars["crit/lyapunov_max"].values[-1] if "crit/lyapunov_max" in tags else float("nan")
         success = ""
         if args.success:
-            last = [e.value for e in rets[-100:]]
-            success = f" success {np.mean([r > 0 for r in last]):.2f} of the last {len(last)} episodes |"
+            last = values[-100:]
+            success = f" success {np.mean(last > 0):.2f} of the last {len(last)} episodes |"
         evals = ""
         if "charts/eval_return" in tags:  # the off-policy scripts' deterministic evaluations
-            ev = ea.Scalars("charts/eval_return")
-            first = next((e.step for e in ev if e.value >= args.threshold), None)
-            total = ev[-1].step
-            if os.path.exists(f"{d}/config.json"):  # the configured length, also for an unfinished run
-                with open(f"{d}/config.json") as f:
-                    total = json.load(f).get("total_timesteps", total)
-            half = max((e for e in ev if e.step <= total // 2), key=lambda e: e.step, default=None)
-            half = "n/a" if half is None else f"{half.value:.1f} at {half.step}"
+            ev = run.scalars["charts/eval_return"]
+            reached = np.flatnonzero(ev.values >= args.threshold)
+            first = int(ev.steps[reached[0]]) if len(reached) else None
+            total = run.total_timesteps or int(ev.steps[-1])  # the configured length, also for an unfinished run
+            early = np.flatnonzero(ev.steps <= total // 2)
+            half = "n/a" if not len(early) else f"{ev.values[early[-1]]:.1f} at {ev.steps[early[-1]]}"
             evals = (
                 f" eval: >= {args.threshold:g} first at {first if first is not None else 'not reached'}, "
-                f"{half} (half), {ev[-1].value:.1f} at {ev[-1].step} (last), "
-                f"best {max(e.value for e in ev):.1f} |"
+                f"{half} (half), {ev.values[-1]:.1f} at {ev.steps[-1]} (last), "
+                f"best {ev.values.max():.1f} |"
             )
         at = ""
         if args.at:  # the latest evaluation (a window of 1) and the rolling mean at each step
             eval_at = (
-                return_at(series(ea.Scalars("charts/eval_return")), args.at, 1)
+                return_at(run.scalars["charts/eval_return"], args.at, 1)
                 if "charts/eval_return" in tags
                 else np.full(len(args.at), np.nan)
             )
-            mean_at = return_at(series(rets), args.at, args.window)
+            mean_at = return_at(rets, args.at, args.window)
             for step, e, m in zip(args.at, eval_at, mean_at):
                 at += (
                     f" at {step}: eval {'n/a' if np.isnan(e) else f'{e:.1f}'}, "
