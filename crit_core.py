@@ -423,12 +423,14 @@ def regularizer_loss(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     (scale = k for lazy regularization); stats holds tensors (detached) for logging:
     ``proportions`` [4], ``counts`` [4], ``motif_loss``, ``criticality_loss``,
     ``mean_violation`` = sum_k Cri_k / sum_k Num_k (L_crit's value in the 'values' form)."""
-    W3, M = pair_masks_and_paths(W, cfg.motif_amp, cfg.motif_bias)
+    # the mutual-pair control only logs the motif terms: no autograd graph for them
+    W_terms = W.detach() if cfg.crit_mode == "mutual" else W
+    W3, M = pair_masks_and_paths(W_terms, cfg.motif_amp, cfg.motif_bias)
     motif_weights = W3 * M
     counts = motif_weights.sum(dim=(1, 2))
     props = _proportions_from_counts(counts, W.shape[0])
     l_motif = ((props - cfg.motif_target) ** 2).sum()
-    l_crit, cri = _crit_from_terms(W, motif_weights, cfg.crit_grad)
+    l_crit, cri = _crit_from_terms(W_terms, motif_weights, cfg.crit_grad)
     if cfg.crit_mode == "mutual":
         loss = scale * cfg.lambda_mutual * mutual_pair_penalty(W)
     else:

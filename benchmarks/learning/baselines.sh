@@ -26,13 +26,8 @@ case ${1:-} in
   masked) sweep _baseline $MASKED
           sweep _baseline_nomem $MASKED -- --no-memory ;;
   reference)
-    for env in $FULL; do
-      python - "$SEEDS" <<'PY' | while read -r seed; do echo "$env $seed"; done
-import sys
-from cleancrit.sweep import parse_seeds
-print("\n".join(map(str, parse_seeds(sys.argv[1]))))
-PY
-    done | xargs -P 2 -L 1 bash -c 'ls -d runs/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
+    seeds=$(python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS")
+    for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d runs/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
       OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' \
       > "runs/reference_${0//\//-}_$1.log" 2>&1' ;;
   *) echo "usage: $0 full|reference|masked [SEEDS]" >&2; exit 2 ;;

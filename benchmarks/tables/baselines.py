@@ -15,12 +15,15 @@ import csv
 import dataclasses
 import math
 import os
-import platform
+import sys
 
 import numpy as np
 import tyro
 
 from cleancrit import report
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from seed_intervals import cpu_name  # noqa: E402
 
 GROUPS = ("ppo_vanilla_baseline", "ppo_vanilla_baseline_nomem", "ppo_mlp_reference")
 AT = (50_000, 150_000, 500_000, 1_000_000)
@@ -38,15 +41,6 @@ class Args:
     """per-seed figures of earlier runs (empty string: runs/ only)"""
     record: bool = False
     """append the finished runs on disk that the CSV lacks to it"""
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            model = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        model = platform.processor() or "unknown"
-    return "AMD EPYC" if "EPYC" in model else "Intel Xeon" if "Xeon" in model else model
 
 
 def seed_row(run: report.Run) -> dict:

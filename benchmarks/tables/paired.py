@@ -14,11 +14,16 @@ the second half of training and their last value.
 import dataclasses
 import fnmatch
 import math
+import os
+import sys
 
 import numpy as np
 import tyro
 
 from cleancrit import report, stats
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from lyapunov_window import second_half  # noqa: E402  (one "second half" for every table)
 
 
 @dataclasses.dataclass
@@ -52,12 +57,13 @@ class SeedRow:
     p9: float
 
 
-def second_half(run: report.Run, tag: str) -> tuple[float, float]:
-    series = run.scalars.get(tag)
-    if series is None or not len(series.steps):
+def second_half_and_last(run: report.Run, tag: str) -> tuple[float, float]:
+    """The mean over the second half (lyapunov_window's) and the last value of ``tag``."""
+    read = second_half(run, tag)
+    if read is None:
         return math.nan, math.nan
-    late = series.values[series.steps >= report.nominal_length(run) / 2]
-    return (float(late.mean()) if len(late) else math.nan), float(series.values[-1])
+    values, late = read
+    return (float(late.mean()) if len(late) else math.nan), float(values[-1])
 
 
 def last(run: report.Run, tag: str) -> float:
@@ -73,8 +79,8 @@ def seed_row(run: report.Run, args: Args) -> SeedRow:
         report.nominal_length(run),
         report.run_return(run, run.last_step, args.window),
         run.training_seconds(),
-        *second_half(run, "crit/lyapunov_max"),
-        *second_half(run, "crit/hidden_rms"),
+        *second_half_and_last(run, "crit/lyapunov_max"),
+        *second_half_and_last(run, "crit/hidden_rms"),
         last(run, "crit/p4"),
         last(run, "crit/p9"),
     )
