@@ -7,18 +7,21 @@
 #   bash benchmarks/learning/baselines.sh full [SEEDS]      # recurrent PPO, five full-state tasks
 #   bash benchmarks/learning/baselines.sh reference [SEEDS] # the feed-forward reference on the same tasks
 #   bash benchmarks/learning/baselines.sh masked [SEEDS]    # -P / -V tasks: recurrent and --no-memory
+#   STEPS=150000 RUNS_DIR=runs_probe bash benchmarks/learning/baselines.sh full 1-3   # a short probe, apart
 #   python benchmarks/tables/baselines.py --record        # the table, and the seeds into recorded_baselines.csv
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
 STEPS=${STEPS:-1000000}
-FULL="HalfCheetah-v5 Hopper-v5 Walker2d-v5 Ant-v5 InvertedDoublePendulum-v5"
+RUNS=${RUNS_DIR:-runs}  # another folder for shorter probes, so they never mix with the 1M runs
+mkdir -p "$RUNS"
+FULL=${ENVS:-"HalfCheetah-v5 Hopper-v5 Walker2d-v5 Ant-v5 InvertedDoublePendulum-v5"}  # ENVS="..." for a subset
 MASKED="cleancrit/HalfCheetah-P-v5 cleancrit/Hopper-P-v5 cleancrit/Walker2d-P-v5 cleancrit/HalfCheetah-V-v5"
 
 sweep() {  # sweep SUFFIX ENVS... [-- flags]
   local suffix=$1; shift
   python -m cleancrit.sweep --algos ppo --variants vanilla --seeds "$SEEDS" --total-timesteps "$STEPS" \
-    --workers 2 --threads-per-run 1 --exp-suffix "$suffix" --env-ids "$@"
+    --workers 2 --threads-per-run 1 --runs-dir "$RUNS" --exp-suffix "$suffix" --env-ids "$@"
 }
 
 case ${1:-} in
@@ -27,8 +30,8 @@ case ${1:-} in
           sweep _baseline_nomem $MASKED -- --no-memory ;;
   reference)
     seeds=$(python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS")
-    for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d runs/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
-      OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' \
-      > "runs/reference_${0//\//-}_$1.log" 2>&1' ;;
+    for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d '"$RUNS"'/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
+      OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' --runs-dir '"$RUNS"' \
+      > "'"$RUNS"'/reference_${0//\//-}_$1.log" 2>&1' ;;
   *) echo "usage: $0 full|reference|masked [SEEDS]" >&2; exit 2 ;;
 esac

@@ -8,7 +8,7 @@ for actor and critic, Adam 3e-4 annealed, 10 epochs of 32 minibatches, gamma 0.9
 0.95, clip 0.2, observation and reward normalisation, one thread. Episodes end on termination
 or truncation (as CleanRL's). Prints steps, SPS and the mean of the last 20 episodic returns
 after every update, and at the end the first step at which that mean reached --threshold.
-Writes runs/<env>__ppo_mlp_reference__<seed>__<time>/ with TensorBoard's charts/episodic_return,
+Writes <runs-dir>/<env>__ppo_mlp_reference__<seed>__<time>/ with TensorBoard's charts/episodic_return,
 charts/SPS and charts/train_time_s, config.json and done.json, so cleancrit.report and
 benchmarks/tables/baselines.py read it beside the recurrent runs.
 """
@@ -42,6 +42,8 @@ class Args:
     """the score whose first step is printed at the end (mean of the last 20 episodes)"""
     exp_name: str = "ppo_mlp_reference"
     """the run's name between the env id and the seed"""
+    runs_dir: str = "runs"
+    """folder the run directory goes in"""
 
 
 def layer(n_in, n_out, std=np.sqrt(2)):
@@ -72,7 +74,7 @@ def main(args: Args) -> int:
     env = gym.wrappers.TransformReward(env, lambda r: float(np.clip(r, -10, 10)))
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
 
-    run_dir = f"runs/{args.env_id.replace('/', '-')}__{args.exp_name}__{args.seed}__{int(time.time())}"
+    run_dir = f"{args.runs_dir}/{args.env_id.replace('/', '-')}__{args.exp_name}__{args.seed}__{int(time.time())}"
     writer = SummaryWriter(run_dir)
     config = dataclasses.asdict(args) | {"algo": "ppo_mlp", "variant": "vanilla"}
     with open(f"{run_dir}/config.json", "w") as f:
