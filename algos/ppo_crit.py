@@ -21,8 +21,6 @@ TensorBoard series. ``load_policy`` is the contract of ``python -m cleancrit.eva
 
 from __future__ import annotations
 
-import dataclasses
-import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -35,8 +33,7 @@ from torch.distributions import Categorical, Normal
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
-from cleancrit.envs import make_vector_env, obs_rms_state
+from cleancrit.envs import make_vector_env
 from cleancrit.plots import log_motif_scatter
 from cleancrit.run import Run
 
@@ -79,6 +76,8 @@ class Args:
     """total environment steps"""
     learning_rate: float = 3e-4
     """Adam learning rate"""
+    recurrent_lr_scale: float = 1.0
+    """the learning rate of the cores' recurrent weights W, as a multiple of --learning-rate"""
     num_envs: int = 8
     """parallel environments"""
     num_steps: int = 256
@@ -182,7 +181,7 @@ def validate(args: Args) -> None:
     positive = tuple(
         "total_timesteps learning_rate num_envs num_steps seq_len num_minibatches update_epochs "
         "hidden_size dt diag_every threads clip_coef max_grad_norm critic_hidden_size max_episode_steps "
-        "target_kl".split()
+        "target_kl recurrent_lr_scale".split()
     )
     cli.check_run_args(args, positive, ("learning_rate",), unit_interval=("gamma", "gae_lambda"))
     if args.num_steps % args.seq_len:
@@ -340,21 +339,6 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
     )
 
 
-def save(run_dir, agent, args, envs, global_step):
-    path = f"{run_dir}/model.pt"
-    torch.save(
-        {
-            "model": agent.state_dict(),
-            "args": dataclasses.asdict(args),
-            "obs_rms": obs_rms_state(envs),
-            "global_step": global_step,
-        },
-        path + ".tmp",
-    )
-    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
-    return path
-
-
 class Policy:
     """The deterministic actor for cleancrit.evaluate: the mean action (Box) or the argmax
     (Discrete); the state is the actor core's hidden state."""
@@ -377,7 +361,7 @@ def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
     args = cli.args_from_dict(Args, checkpoint["args"])
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
-    agent.load_state_dict(checkpoint["model"])
+    agent.load_state_dict(checkpoint["models"]["agent"])
     return Policy(agent.eval(), args)
 
 
@@ -403,20 +387,23 @@ def train(args: Args, resume: dict | None = None):
     )
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
-    optimizer = torch.optim.Adam(
-        [p for p in agent.parameters() if p.requires_grad], lr=args.learning_rate, eps=1e-5, foreach=True
-    )
+    params = [p for p in agent.parameters() if p.requires_grad]
+    if args.recurrent_lr_scale != 1.0:  # Adam moves every weight by about the same step, and a
+        # core's W has N inputs per unit where U has the observation's few
+        recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh") and p.requires_grad]
+        others = [p for p in params if all(p is not q for q in recurrent)]
+        params = [{"params": others}, {"params": recurrent, "lr_scale": args.recurrent_lr_scale}]
+        params[1]["lr"] = args.learning_rate * args.recurrent_lr_scale
+    optimizer = torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5, foreach=True)
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     regularizer = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
-    optimizers = [optimizer] + ([regularizer.optimizer] if regularizer.optimizer else [])
+    optimizers = {"agent": optimizer} | ({"reg": regularizer.optimizer} if regularizer.optimizer else {})
+    run.keep(envs, models={"agent": agent}, optimizers=optimizers)  # (loaded here on resume)
 
-    if resume:  # before the envs' first reset, which normalises with these statistics
-        set_env_state(envs, resume["env_state"])
-        agent.load_state_dict(resume["model"])
-        for opt, state in zip(optimizers, resume["optimizers"], strict=True):
-            opt.load_state_dict(state)
-
-    writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {resume['update']}" if resume else "")
+    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at
+    global_step = run.start_step
+    last_update, minibatch_count, diag = run.counters(update=0, minibatch_count=0, diag=None)
+    writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {last_update}")
 
     # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
@@ -428,42 +415,23 @@ def train(args: Args, resume: dict | None = None):
     Nc = agent.critic_core.hidden_size
     h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, Nc), device=device)
 
-    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at
-    global_step = resume["global_step"] if resume else 0
-    first_update = resume["update"] + 1 if resume else 1
-    minibatch_count = resume["minibatch_count"] if resume else 0
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
     v_a = None  # --crit-mode lyapunov: the actor core's tangent vectors, carried like h_a
-    if resume:
-        diag = resume["diag"]
-        set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
-    else:
+    if not resume:
         log_motif_scatter(writer, agent.actor_core.W, args.reg, 0, "before")
         diag = log_diagnostics(writer, agent, args, 0)
+    run.restore_rng()  # last: building the agent and envs drew from the RNGs
 
-    def checkpoint(update):
-        """Everything the loop needs to continue after ``update``, atomically to checkpoint.pt."""
-        return run.checkpoint(
-            {
-                "update": update,
-                "minibatch_count": minibatch_count,
-                "model": agent.state_dict(),
-                "optimizers": [opt.state_dict() for opt in optimizers],
-                "env_state": env_state(envs),
-                "diag": diag,
-            },
-            global_step,
-        )
-
-    with run.guard(
-        lambda: global_step, save_model=lambda: save(run.dir, agent, args, envs, global_step), close=(envs.close,)
-    ):
-        for update in range(first_update, num_updates + 1):
+    with run.guard(lambda: global_step, close=(envs.close,)):
+        for update in range(last_update + 1, num_updates + 1):
             if args.anneal_lr:
-                for opt in optimizers:
-                    opt.param_groups[0]["lr"] = (1.0 - (update - 1.0) / num_updates) * opt.defaults["lr"]
+                for opt in optimizers.values():
+                    for group in opt.param_groups:
+                        group["lr"] = (
+                            (1.0 - (update - 1.0) / num_updates) * opt.defaults["lr"] * group.get("lr_scale", 1)
+                        )
 
             for step in range(T):
                 global_step += E
@@ -611,14 +579,12 @@ def train(args: Args, resume: dict | None = None):
                 for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             run.progress(global_step, diag)
-            if (
-                run.stop.requested
-                or update == num_updates
-                or (args.checkpoint_every and update % args.checkpoint_every == 0)
-            ):
-                checkpoint(update)
-            if run.stop.requested and update < num_updates:
-                run.stop_now(global_step)
+            run.boundary(  # checkpoint when due; exit on a stop request
+                update,
+                global_step,
+                dict(update=update, minibatch_count=minibatch_count, diag=diag),
+                last=update == num_updates,
+            )
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

@@ -25,8 +25,6 @@ episode start); the same TensorBoard series continues. ``load_policy`` is the co
 from __future__ import annotations
 
 import copy
-import dataclasses
-import os
 import time
 from dataclasses import dataclass, field
 from typing import Literal
@@ -39,7 +37,6 @@ import tyro
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
 from cleancrit.envs import make_vector_env
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
@@ -267,16 +264,6 @@ def log_diagnostics(writer, actor, args, step, x, starts):
     )
 
 
-def save(run_dir, nets, args, global_step):
-    path = f"{run_dir}/model.pt"
-    torch.save(
-        {k: v.state_dict() for k, v in nets.items()} | {"args": dataclasses.asdict(args), "global_step": global_step},
-        path + ".tmp",
-    )
-    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
-    return path
-
-
 class Policy:
     """The deterministic actor for cleancrit.evaluate. The state is (the actor core's hidden
     state, the previous action): the core reads [obs, previous action] with --prev-action (and
@@ -310,7 +297,7 @@ def load_policy(checkpoint: dict, envs) -> Policy:
     act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
     in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
     actor = Actor(in_dim, act_space, args)
-    actor.load_state_dict(checkpoint["models"]["actor"] if "models" in checkpoint else checkpoint["actor"])
+    actor.load_state_dict(checkpoint["models"]["actor"])
     return Policy(actor.eval(), args)
 
 
@@ -365,76 +352,52 @@ def train(args: Args, resume: dict | None = None):
     regularizer = crit_core.Regularizer(actor.core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     if regularizer.optimizer:
         optimizers["reg"] = regularizer.optimizer
-    if resume:
-        set_env_state(envs, resume["env_state"])  # (no normalisation here: checks it is absent)
-        for name, net in nets.items():
-            net.load_state_dict(resume["models"][name])
-        for name, opt in optimizers.items():
-            opt.load_state_dict(resume["optimizers"][name])
-        rb.load_state_dict(resume["replay"])  # its filled part and its sampling generator
-
-    writer = run.open(f"{args.total_timesteps} steps", f"{resume['num_updates']} updates" if resume else "")
+    warmup_rng = np.random.default_rng(args.seed)  # the random actions before learning starts
+    run.keep(  # (loaded here on resume)
+        envs, nets, optimizers, replay=rb, generators={"warmup": warmup_rng}
+    )
 
     # counters (restored on resume)
     E = args.num_envs
-    global_step = resume["global_step"] if resume else 0
-    num_updates = resume["num_updates"] if resume else 0
-    next_log, next_diag = (resume["next_log"], resume["next_diag"]) if resume else (args.log_every, 0)
-    regularizer.stats, diag = (resume["reg_stats"], resume["diag"]) if resume else (None, {})
+    global_step = run.start_step
+    num_updates, next_log, next_diag, learn_step, diag, regularizer.stats = run.counters(
+        num_updates=0, next_log=args.log_every, next_diag=0, learn_start=None, diag={}, reg_stats=None
+    )
+    writer = run.open(f"{args.total_timesteps} steps", f"{num_updates} updates")
     # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
     # actor's state, the previous action and the start flags are re-initialised.
-    warmup_rng = np.random.default_rng(args.seed)
     obs, _ = envs.reset(seed=args.seed + global_step)
     h = torch.zeros(E, args.hidden_size, device=device)
     prev_action = np.zeros((E, act_dim), dtype=np.float32)
     start = np.ones(E, dtype=bool)  # the next step begins an episode
-    if resume:
-        warmup_rng.bit_generator.state = resume["warmup_rng"]
-        set_rng_state(resume["rng"])  # last: building the nets and envs drew from the RNGs
-    else:
+    if not resume:
         log_motif_scatter(writer, actor.core.W, args.reg, 0, "before")
+    run.restore_rng()  # last: building the nets and envs drew from the RNGs
     # charts/SPS_learning counts from this session's start, or from its first update
-    learn_start = (time.time(), global_step) if resume and resume["learn_start"] is not None else None
-    every = args.checkpoint_every
-    next_checkpoint = (global_step // every + 1) * every if every else None
+    learn_start = (time.time(), global_step) if learn_step is not None else None
     last_window, diag_step = None, None  # the latest learning window, for the final diagnostics
 
-    def checkpoint():
-        """Everything the loop needs to continue from this step boundary, to checkpoint.pt."""
-        return run.checkpoint(
-            {
-                "num_updates": num_updates,
-                "next_log": next_log,
-                "next_diag": next_diag,
-                "learn_start": None if learn_start is None else learn_start[1],
-                "models": {name: net.state_dict() for name, net in nets.items()},
-                "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
-                "replay": rb.state_dict(),
-                "warmup_rng": warmup_rng.bit_generator.state,
-                "env_state": env_state(envs),
-                "diag": diag,
-                "reg_stats": regularizer.stats,
-            },
-            global_step,
+    def counters():
+        """The loop's counters at a step boundary (run.keep registered the rest)."""
+        learned_from = None if learn_start is None else learn_start[1]
+        return dict(
+            num_updates=num_updates,
+            next_log=next_log,
+            next_diag=next_diag,
+            learn_start=learned_from,
+            diag=diag,
+            reg_stats=regularizer.stats,
         )
 
     evaluator = TrainingEvaluator(args)
     if resume:  # the previous process evaluated this step before its checkpoint
         evaluator.last_step = global_step
-    with run.guard(
-        lambda: global_step,
-        save_model=lambda: save(run.dir, nets, args, global_step),
-        close=(envs.close, evaluator.close),
-    ):
+    with run.guard(lambda: global_step, close=(envs.close, evaluator.close)):
         while global_step < args.total_timesteps:
             # A step boundary: the previous env step and its learning update are complete.
             if evaluator.due(global_step) and not run.stop.requested:
                 evaluator(Policy(actor, args), writer, global_step)
-            if run.stop.requested or (every and global_step >= next_checkpoint):
-                checkpoint()
-                next_checkpoint = (global_step // every + 1) * every if every else None
-                if run.stop.requested:  # says how to resume; exit 128 + signal
-                    run.stop_now(global_step)
+            run.boundary(global_step, global_step, counters())  # checkpoint when due; stop if asked
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
                 x = core_input(
@@ -557,7 +520,7 @@ def train(args: Args, resume: dict | None = None):
         log_motif_scatter(writer, actor.core.W, args.reg, global_step, "after")
         if args.eval_every and evaluator.last_step != global_step:
             evaluator(Policy(actor, args), writer, global_step)
-        checkpoint()
+        run.checkpoint(global_step, **counters())
     return run.dir
 
 

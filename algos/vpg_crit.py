@@ -21,8 +21,6 @@ contract of ``python -m cleancrit.evaluate``.
 
 from __future__ import annotations
 
-import dataclasses
-import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -35,8 +33,7 @@ from torch.distributions import Categorical, Normal
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.checkpoint import env_state, set_env_state, set_rng_state
-from cleancrit.envs import make_vector_env, obs_rms_state
+from cleancrit.envs import make_vector_env
 from cleancrit.plots import log_motif_scatter
 from cleancrit.run import Run
 
@@ -292,21 +289,6 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
     )
 
 
-def save(run_dir, agent, args, envs, global_step):
-    path = f"{run_dir}/model.pt"
-    torch.save(
-        {
-            "model": agent.state_dict(),
-            "args": dataclasses.asdict(args),
-            "obs_rms": obs_rms_state(envs),
-            "global_step": global_step,
-        },
-        path + ".tmp",
-    )
-    os.replace(path + ".tmp", path)  # atomic: a crash mid-write leaves the old file
-    return path
-
-
 class Policy:
     """The deterministic actor for cleancrit.evaluate: the mean action (Box) or the argmax
     (Discrete); the state is the actor core's hidden state."""
@@ -329,7 +311,7 @@ def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
     args = cli.args_from_dict(Args, checkpoint["args"])
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
-    agent.load_state_dict(checkpoint["model"])
+    agent.load_state_dict(checkpoint["models"]["agent"])
     return Policy(agent.eval(), args)
 
 
@@ -366,14 +348,13 @@ def train(args: Args, resume: dict | None = None):
     regularizer = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     if regularizer.optimizer:
         optimizers["reg"] = regularizer.optimizer
+    run.keep(envs, models={"agent": agent}, optimizers=optimizers)  # (loaded here on resume)
 
-    if resume:  # before the envs' first reset, which normalises with these statistics
-        set_env_state(envs, resume["env_state"])
-        agent.load_state_dict(resume["model"])
-        for name, opt in optimizers.items():
-            opt.load_state_dict(resume["optimizers"][name])
-
-    writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {resume['update']}" if resume else "")
+    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at,
+    # and its episodes restart: zero hidden states, every env at an episode start
+    global_step = run.start_step
+    last_update, diag = run.counters(update=0, diag=None)
+    writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {last_update}")
 
     # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
@@ -385,38 +366,17 @@ def train(args: Args, resume: dict | None = None):
     Nc = agent.critic_core.hidden_size
     h_actor_buf, h_critic_buf = torch.zeros((T, E, N), device=device), torch.zeros((T, E, Nc), device=device)
 
-    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at,
-    # and its episodes restart: zero hidden states, every env at an episode start
-    global_step = resume["global_step"] if resume else 0
-    first_update = resume["update"] + 1 if resume else 1
     next_obs = torch.tensor(envs.reset(seed=args.seed + global_step)[0], device=device, dtype=torch.float32)
     next_start = torch.ones(E, device=device)
     h_a, h_c = torch.zeros(E, N, device=device), torch.zeros(E, Nc, device=device)
     v_a = None  # --crit-mode lyapunov: the actor core's tangent vectors, carried like h_a
-    if resume:
-        diag = resume["diag"]
-        set_rng_state(resume["rng"])  # last: building the agent and envs drew from the RNGs
-    else:
+    if not resume:
         log_motif_scatter(writer, agent.actor_core.W, args.reg, 0, "before")
         diag = log_diagnostics(writer, agent, args, 0)
+    run.restore_rng()  # last: building the agent and envs drew from the RNGs
 
-    def checkpoint(update):
-        """Everything the loop needs to continue after ``update``, atomically to checkpoint.pt."""
-        return run.checkpoint(
-            {
-                "update": update,
-                "model": agent.state_dict(),
-                "optimizers": {name: opt.state_dict() for name, opt in optimizers.items()},
-                "env_state": env_state(envs),
-                "diag": diag,
-            },
-            global_step,
-        )
-
-    with run.guard(
-        lambda: global_step, save_model=lambda: save(run.dir, agent, args, envs, global_step), close=(envs.close,)
-    ):
-        for update in range(first_update, num_updates + 1):
+    with run.guard(lambda: global_step, close=(envs.close,)):
+        for update in range(last_update + 1, num_updates + 1):
             if args.anneal_lr:
                 frac = 1.0 - (update - 1.0) / num_updates
                 pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
@@ -554,14 +514,9 @@ def train(args: Args, resume: dict | None = None):
                 for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
                     writer.add_scalar(f"crit/{k}", v, global_step)
             run.progress(global_step, diag)
-            if (
-                run.stop.requested
-                or update == num_updates
-                or (args.checkpoint_every and update % args.checkpoint_every == 0)
-            ):
-                checkpoint(update)
-            if run.stop.requested and update < num_updates:  # says how to resume; exit 128 + signal
-                run.stop_now(global_step)
+            run.boundary(  # checkpoint when due; exit on a stop request
+                update, global_step, dict(update=update, diag=diag), last=update == num_updates
+            )
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

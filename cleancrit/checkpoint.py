@@ -7,13 +7,17 @@ of the two is a complete file; ``load_checkpoint`` falls back to the previous on
 on stderr) when the latest is missing or unreadable. Checkpoints are pickles (``torch.load``
 with ``weights_only=False``): load only runs you made.
 
-A checkpoint is a dict with at least ``algo``, ``args``, ``run_name`` and ``global_step``
-(``cleancrit.run.Run.checkpoint`` adds these, the RNG states of ``rng_state``, the recent
-returns and the training time) and whatever else the loop reads back: networks, optimisers,
-``env_state(envs)`` (observation/reward normalisation statistics), replay buffer, counters.
-``save_checkpoint`` refuses (FloatingPointError naming the entry) a state holding a
-non-finite float tensor or array, so a NaN never replaces the last good checkpoint; save only
-the filled part of a replay buffer (``np.empty`` slots may hold NaN bit patterns).
+Every algorithm writes one checkpoint layout (``LAYOUT``; ``cleancrit.run.Run`` writes it):
+``algo``, ``args``, ``run_name``, ``global_step``, ``counters`` (the loop's own: update,
+next log step, ...), ``models`` and ``optimizers`` (name -> state dict), ``env_state``
+(observation/reward normalisation statistics), ``replay`` (a buffer's filled part, or None),
+``tensors`` (e.g. SAC's log alpha), ``generators`` (NumPy generator states), ``rng`` (the
+global RNGs), ``recent_returns`` and ``wall_time_s``. model.pt holds ``algo``, ``args``,
+``global_step``, ``models`` and ``obs_rms``. ``load_checkpoint`` and ``load_model`` also read
+the layouts written before it (``upgrade_checkpoint``, ``upgrade_model``), so old runs resume
+and evaluate. ``save_checkpoint`` refuses (FloatingPointError naming the entry) a state
+holding a non-finite float tensor or array, so a NaN never replaces the last good checkpoint;
+save only the filled part of a replay buffer (``np.empty`` slots may hold NaN bit patterns).
 
 On resume: re-create the envs; ``set_env_state`` *before* their first reset (the reset
 observation is normalised with the restored statistics); load the networks and optimisers;
@@ -29,7 +33,9 @@ import sys
 import numpy as np
 import torch
 
-CHECKPOINT, PREVIOUS = "checkpoint.pt", "checkpoint.prev.pt"
+CHECKPOINT, PREVIOUS, MODEL = "checkpoint.pt", "checkpoint.prev.pt", "model.pt"
+LAYOUT = 2
+"""The version of the checkpoint and model.pt layouts; files without one are the first."""
 
 
 # --- saving and loading -------------------------------------------------------------------
@@ -112,9 +118,56 @@ def load_checkpoint(run_dir: str, algo: str | None = None, map_location="cpu") -
             )
         if algo is not None and state.get("algo") != algo:
             raise ValueError(f"{path} is a {state.get('algo')!r} checkpoint, not {algo!r}")
-        state["path"] = path
-        return state
+        return upgrade_checkpoint(state) | {"path": path}
     raise ValueError(f"no usable checkpoint in {run_dir}: {'; '.join(problems)}")
+
+
+def load_model(path: str) -> dict:
+    """A model.pt, in today's layout, with ``"path"``. ValueError with one line if unreadable."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:
+        raise ValueError(f"{path} unreadable ({type(e).__name__})") from None
+    return upgrade_model(state) | {"path": path}
+
+
+# --- the layouts before LAYOUT 2 ------------------------------------------------------------
+# PPO and VPG kept their one network as "model" (now models["agent"]); PPO kept its optimisers
+# as a list [agent, regularizer]; the off-policy scripts kept SAC's log alpha, the warm-up
+# generator and every counter at the top level, and their networks at model.pt's top level.
+
+RUN_KEYS = ("algo", "args", "run_name", "global_step", "rng", "recent_returns", "wall_time_s", "env_state", "path")
+MODEL_META = ("algo", "args", "global_step", "obs_rms", "path")
+
+
+def upgrade_checkpoint(state: dict) -> dict:
+    """``state`` (a checkpoint of any layout) in today's layout."""
+    if state.get("layout") == LAYOUT:
+        return state
+    old = dict(state)
+    models = {"agent": old.pop("model")} if "model" in old else old.pop("models", {})
+    optimizers = old.pop("optimizers", {})
+    if isinstance(optimizers, list):
+        optimizers = dict(zip(("agent", "reg"), optimizers))
+    new = {k: old.pop(k) for k in RUN_KEYS if k in old} | {"layout": LAYOUT, "models": models, "optimizers": optimizers}
+    new["replay"] = old.pop("replay", None)
+    new["tensors"] = {"log_alpha": old.pop("log_alpha")} if "log_alpha" in old else {}
+    new["generators"] = {"warmup": old.pop("warmup_rng")} if "warmup_rng" in old else {}
+    return new | {"counters": old}  # what is left was the loop's counters
+
+
+def upgrade_model(state: dict) -> dict:
+    """``state`` (a model.pt of any layout) in today's layout."""
+    if state.get("layout") == LAYOUT:
+        return state
+    meta = {k: state[k] for k in MODEL_META if k in state}
+    models = {"agent": state["model"]} if "model" in state else {k: v for k, v in state.items() if k not in meta}
+    return {"obs_rms": None} | meta | {"layout": LAYOUT, "models": models}
+
+
+def saved_obs_rms(state: dict) -> dict | None:
+    """The observation statistics of a checkpoint or a model.pt (None without normalisation)."""
+    return (state.get("env_state") or {}).get("obs_rms", state.get("obs_rms"))
 
 
 # --- RNG and environment state ------------------------------------------------------------

@@ -46,7 +46,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from cleancrit.checkpoint import load_checkpoint
+from cleancrit.checkpoint import load_checkpoint, load_model, saved_obs_rms
 from cleancrit.envs import NormalizeObservation, make_vector_env
 
 ALGOS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "algos")
@@ -74,12 +74,8 @@ def load_agent_state(run_dir: str) -> dict:
         model = os.path.join(run_dir, "model.pt")
         if not os.path.exists(model):
             raise ValueError(f"{e}, and no model.pt") from None
-        try:
-            state = torch.load(model, map_location="cpu", weights_only=False)
-        except Exception as err:
-            raise ValueError(f"{model} unreadable ({type(err).__name__})") from None
+        state = load_model(model)
         print(f"note: {e}; evaluating {model}", file=sys.stderr)
-        state["path"] = model
         return state
 
 
@@ -174,8 +170,7 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
     module = import_algo(config["algo"])
     ckpt = load_agent_state(run_dir)
     seed = (config.get("seed", 0) + 10_000) if seed is None else seed
-    obs_rms = (ckpt.get("env_state") or {}).get("obs_rms", ckpt.get("obs_rms"))  # model.pt: "obs_rms"
-    envs = make_eval_env(config, obs_rms, seed, run_dir, capture_video)
+    envs = make_eval_env(config, saved_obs_rms(ckpt), seed, run_dir, capture_video)
     try:
         policy = module.load_policy(ckpt, envs)
         start = time.time()

@@ -3,18 +3,19 @@ seeds and device, the TensorBoard writer, config.json and done.json, the stop fl
 checkpoints, the episode and progress lines, and the handling of crashes and signals that keeps
 what was trained on disk. A script's ``train()`` reads::
 
-    run = Run(args, "ppo", resume)                 # name, directory, counters (restored on resume)
+    run = Run(args, "ppo", resume)                 # name, directory (restored on resume)
     device = run.seed()                            # seeds, threads, device
-    ...  # envs, networks, optimisers (loaded from ``resume``)
-    writer = run.open(f"{num_updates} updates of {batch} steps", f"update {resume['update']}")
-    with run.guard(lambda: global_step, save_model=lambda: save(...), close=(envs.close,)):
+    ...  # envs, networks, optimisers
+    run.keep(envs, models={...}, optimizers={...}) # what the checkpoint holds (loaded on resume)
+    update, = run.counters(update=0)               # the loop's counters (restored on resume)
+    writer = run.open(f"{num_updates} updates of {batch} steps")
+    run.restore_rng()                              # last: building everything drew from the RNGs
+    with run.guard(lambda: global_step, close=(envs.close,)):
         for update in ...:                         # rollout, update, log
             run.log_episodes(infos, global_step)
-            if run.stop.requested or due:
-                run.checkpoint({...}, global_step) # the script's own state; Run adds the rest
-            if run.stop.requested:
-                run.stop_now(global_step)          # how to resume; exit 128 + the signal
+            run.boundary(update, global_step, dict(update=update))  # checkpoint, stop
 
+One checkpoint layout and one model.pt layout serve all five algorithms (cleancrit/checkpoint.py).
 ``guard`` installs the SIGTERM/SIGINT handlers (the first signal sets ``run.stop.requested``
 for the loop to act on at its next update boundary; a second raises KeyboardInterrupt at
 once). However the block ends it saves model.pt, and it writes done.json (the marker sweeps
@@ -40,7 +41,8 @@ import numpy as np
 import torch
 
 import crit_core
-from cleancrit.checkpoint import rng_state, save_checkpoint
+from cleancrit.checkpoint import LAYOUT, MODEL, env_state, rng_state, save_checkpoint, set_env_state, set_rng_state
+from cleancrit.envs import obs_rms_state
 
 
 class Run:
@@ -61,9 +63,13 @@ class Run:
         self.recent_returns = deque(resume["recent_returns"] if resume else [], maxlen=20)
         self.last_checkpoint = resume["global_step"] if resume else None  # step of the latest on disk
         self._wall_before = resume["wall_time_s"] if resume else 0.0  # earlier sessions' training time
-        self._start_time, self._start_step = time.time(), resume["global_step"] if resume else 0
+        self.start_step = resume["global_step"] if resume else 0  # where this session begins
+        self._start_time = time.time()
         self.stop = StopFlag(stop_unit)
         self.writer, self.device = None, torch.device("cpu")
+        self.kept = None  # what the checkpoint holds: see keep()
+        every = args.checkpoint_every  # in steps for the off-policy loops: the next one due
+        self._next_checkpoint = (self.start_step // every + 1) * every if every else None
 
     def nothing_left(self, end: int) -> bool:
         """True, and says so, when a resumed run already reached ``end`` (in its stop unit:
@@ -71,7 +77,7 @@ class Run:
         if not self.resume:
             return False
         step = self.resume["global_step"]
-        at = self.resume["update"] if self.stop.unit == "update" else step
+        at = self.resume["counters"]["update"] if self.stop.unit == "update" else step
         if at < end:
             return False
         where = f"step {step}" + (f" (update {at} of {end})" if self.stop.unit == "update" else f" of {end}")
@@ -88,6 +94,40 @@ class Run:
         torch.set_num_threads(args.threads)
         self.device = torch.device("cuda" if torch.cuda.is_available() and args.cuda else "cpu")
         return self.device
+
+    def keep(self, envs, models: dict, optimizers: dict, replay=None, tensors=None, generators=None) -> None:
+        """What the checkpoint holds, each by name: networks, optimisers, the envs'
+        normalisation statistics, a replay buffer, tensors (SAC's log alpha) and NumPy
+        generators. On resume they are loaded from the checkpoint here: call it before the
+        envs' first reset, which normalises with the restored statistics."""
+        tensors, generators = tensors or {}, generators or {}
+        self.kept = dict(envs=envs, models=models, optimizers=optimizers, replay=replay, tensors=tensors)
+        self.kept["generators"] = generators
+        if not self.resume:
+            return
+        saved = self.resume
+        set_env_state(envs, saved["env_state"])  # also checks that normalisation is on where it was
+        for name, net in models.items():
+            net.load_state_dict(saved["models"][name])
+        for name, opt in optimizers.items():
+            opt.load_state_dict(saved["optimizers"][name])
+        if replay is not None:
+            replay.load_state_dict(saved["replay"])  # its filled part and its sampling generator
+        with torch.no_grad():
+            for name, tensor in tensors.items():
+                tensor.copy_(saved["tensors"][name])
+        for name, gen in generators.items():
+            gen.bit_generator.state = saved["generators"][name]
+
+    def counters(self, **initial) -> tuple:
+        """The loop's counters, in the order given: the checkpoint's on resume, else ``initial``."""
+        return tuple(self.resume["counters"][k] for k in initial) if self.resume else tuple(initial.values())
+
+    def restore_rng(self) -> None:
+        """On resume, the global RNGs as the checkpoint left them; call it last, just before
+        the loop (building the networks and envs drew from them)."""
+        if self.resume:
+            set_rng_state(self.resume["rng"])
 
     def open(self, plan: str, resumed_at: str = ""):
         """Create the run directory, its TensorBoard writer and config.json, print what runs
@@ -124,19 +164,27 @@ class Run:
 
     def sps(self, global_step: int) -> int:
         """Environment steps per second of this session."""
-        return int((global_step - self._start_step) / (time.time() - self._start_time))
+        return int((global_step - self.start_step) / (time.time() - self._start_time))
 
-    def checkpoint(self, state: dict, global_step: int) -> int:
-        """Save ``state`` (what the loop needs to continue from ``global_step``) with the run's
-        own: algo, args, name, step, RNG states, recent returns, training time. The step."""
+    def checkpoint(self, global_step: int, **counters) -> int:
+        """Save what ``keep`` registered, the loop's ``counters`` and the run's own state (RNGs,
+        recent returns, training time) at ``global_step`` to checkpoint.pt. The step."""
+        kept = self.kept
         save_checkpoint(
             self.dir,
             {
+                "layout": LAYOUT,
                 "algo": self.algo,
                 "args": dataclasses.asdict(self.args),
                 "run_name": self.name,
                 "global_step": global_step,
-                **state,
+                "counters": counters,
+                "models": {name: net.state_dict() for name, net in kept["models"].items()},
+                "optimizers": {name: opt.state_dict() for name, opt in kept["optimizers"].items()},
+                "env_state": env_state(kept["envs"]),
+                "replay": None if kept["replay"] is None else kept["replay"].state_dict(),
+                "tensors": {name: t.detach().clone() for name, t in kept["tensors"].items()},
+                "generators": {name: g.bit_generator.state for name, g in kept["generators"].items()},
                 "rng": rng_state(),
                 "recent_returns": list(self.recent_returns),
                 "wall_time_s": self.wall_time(),
@@ -144,7 +192,37 @@ class Run:
             writer=self.writer,
         )
         self.last_checkpoint = global_step
+        every = self.args.checkpoint_every
+        if every and self.stop.unit == "step":
+            self._next_checkpoint = (global_step // every + 1) * every
         return global_step
+
+    def boundary(self, at: int, global_step: int, counters: dict, last: bool = False) -> None:
+        """The loop's boundary after update ``at`` (at step ``at`` for the off-policy loops):
+        checkpoint with the loop's ``counters`` when --checkpoint-every says so, on a stop
+        request and at the ``last``; then, on a stop request, say how to resume and exit."""
+        every = self.args.checkpoint_every
+        due = bool(every) and (at % every == 0 if self.stop.unit == "update" else at >= self._next_checkpoint)
+        if last or due or self.stop.requested:
+            self.checkpoint(global_step, **counters)
+        if self.stop.requested and not last:
+            self.stop_now(global_step)
+
+    def save_model(self, global_step: int) -> str:
+        """model.pt: every network ``keep`` registered, the args, the observation statistics
+        (what cleancrit.evaluate needs) and the step, written atomically. Its path."""
+        path = os.path.join(self.dir, MODEL)
+        state = {
+            "layout": LAYOUT,
+            "algo": self.algo,
+            "args": dataclasses.asdict(self.args),
+            "global_step": global_step,
+            "models": {name: net.state_dict() for name, net in self.kept["models"].items()},
+            "obs_rms": obs_rms_state(self.kept["envs"]),
+        }
+        torch.save(state, path + ".tmp")
+        os.replace(path + ".tmp", path)  # a crash mid-write leaves the old file
+        return path
 
     def log_episodes(self, infos: dict, global_step: int) -> None:
         """Log the episodes that ended in this vector step (RecordEpisodeStatistics' infos)."""
@@ -174,13 +252,10 @@ class Run:
         self.stop.exit(sys.argv[0], self.dir, global_step)
 
     @contextlib.contextmanager
-    def guard(
-        self, global_step: Callable[[], int], save_model: Callable[[], str], close: Iterable[Callable[[], None]] = ()
-    ):
+    def guard(self, global_step: Callable[[], int], close: Iterable[Callable[[], None]] = ()):
         """The training loop's block: signals become ``self.stop.requested``; however it ends,
-        model.pt is saved (``save_model()`` returns its path; --no-save-model skips it), then
-        done.json if the block completed, then the writer and ``close`` are closed.
-        ``global_step()`` reads the loop's current step."""
+        model.pt is saved (--no-save-model skips it), then done.json if the block completed,
+        then the writer and ``close`` are closed. ``global_step()`` reads the loop's step."""
         self.stop.install()
         completed = False
         try:
@@ -193,7 +268,7 @@ class Run:
         finally:  # whatever happened, what was trained so far stays on disk
             self.stop.restore()
             if self.args.save_model:
-                print(f"saved {save_model()}", flush=True)
+                print(f"saved {self.save_model(global_step())}", flush=True)
             if completed:  # marks a run that finished (sweeps skip it); only after model.pt is written
                 write_done(self.dir, global_step(), self.wall_time(), self.recent_returns)
             self.writer.close()

@@ -94,7 +94,7 @@ def test_regularizer_moves_the_actor_core(tmp_path, algo):
         res = run(algo, OFF_POLICY_TINY + short + ["--exp-name", f"x{crit}", "--reg-every", "1"] + flags, tmp_path)
         assert res.returncode == 0, res.stderr[-3000:]
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*x{crit}*"))
-        W[crit] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]["core.weight_hh"]
+        W[crit] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["models"]["actor"]["core.weight_hh"]
     motif_loss = {crit: crit_core.motif_loss(w).item() for crit, w in W.items()}
     assert motif_loss[True] < 0.9 * motif_loss[False], motif_loss
 
@@ -129,7 +129,7 @@ def test_evaluations_leave_training_alone(tmp_path, algo):
         )
         assert res.returncode == 0, res.stderr[-3000:]
         (run_dir,) = glob.glob(str(tmp_path / "runs" / f"*__e{every}__*"))
-        weights[every] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["actor"]
+        weights[every] = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)["models"]["actor"]
         ea = EventAccumulator(run_dir)
         ea.Reload()
         if every:
@@ -174,7 +174,8 @@ def test_masked_task_and_no_memory(tmp_path):
     (run_dir,) = glob.glob(str(tmp_path / "runs" / "*"))
     model = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)
     # the cores read HalfCheetah's 8 joint positions and, without memory, no previous action
-    assert model["actor"]["core.weight_ih"].shape == (16, 8) and model["qf1"]["core.weight_ih"].shape[1] == 8
+    nets = model["models"]
+    assert nets["actor"]["core.weight_ih"].shape == (16, 8) and nets["qf1"]["core.weight_ih"].shape[1] == 8
     assert model["args"]["memory"] is False
 
 

@@ -324,8 +324,10 @@ def test_resume_at_the_end_has_nothing_left(unit, end, left, capsys):
     import crit_core
     from cleancrit.run import Run
 
-    args = SimpleNamespace(reg=crit_core.CritConfig(), init="default", exp_name="", resume="runs/x", env_id="E", seed=1)
-    resume = {"run_name": "x", "global_step": 800, "update": 4, "recent_returns": [], "wall_time_s": 0.0}
+    args = SimpleNamespace(
+        reg=crit_core.CritConfig(), init="default", exp_name="", resume="runs/x", env_id="E", seed=1, checkpoint_every=0
+    )
+    resume = {"run_name": "x", "global_step": 800, "counters": {"update": 4}, "recent_returns": [], "wall_time_s": 0.0}
     assert Run(args, "ppo", resume, stop_unit=unit).nothing_left(end) is left
     out = capsys.readouterr().out
     assert ("nothing to do" in out) is left

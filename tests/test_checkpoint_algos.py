@@ -350,3 +350,28 @@ def test_evaluate_writes_eval_json(tmp_path, finished, algo):
             os.remove(os.path.join(run_dir, name))
         again = evaluate(run_dir, episodes=2)
         assert again["checkpoint"] == "model.pt" and again["returns"] == record["returns"]
+
+
+@pytest.mark.parametrize("algo", ["ppo", *ALGOS])
+def test_first_layout_resumes_and_evaluates(tmp_path, run_here, algo):
+    """Runs saved in the first checkpoint and model.pt layouts (tests/data/layout1: tiny --crit
+    runs written by commit d9ba61c, before cleancrit/run.py owned persistence) resume, and
+    their model.pt evaluates to what the old checkpoint of the same step evaluates to."""
+    src = os.path.join(ROOT, "tests", "data", "layout1", algo)
+    old = torch.load(os.path.join(src, "checkpoint.pt"), weights_only=False)
+    assert "layout" not in old and "counters" not in old  # the first layout indeed
+    model_only = str(shutil.copytree(src, tmp_path / "runs" / "model_only"))
+    os.remove(os.path.join(model_only, "checkpoint.pt"))
+    from_model = evaluate(model_only, episodes=1)  # reads model.pt
+    assert (
+        from_model["returns"] == evaluate(str(shutil.copytree(src, tmp_path / "runs" / "ckpt")), episodes=1)["returns"]
+    )
+    run_dir = str(shutil.copytree(src, tmp_path / "runs" / "resumed"))
+    step = old["global_step"]
+    code, out, err = run_here(algo, ["--resume", run_dir, "--total-timesteps", str(step * 3 // 2)], tmp_path)
+    assert code == 0, err
+    assert f"resuming from {run_dir}/checkpoint.pt at step {step}" in out
+    new = torch.load(os.path.join(run_dir, "checkpoint.pt"), weights_only=False)
+    assert new["layout"] == ck.LAYOUT and new["global_step"] == step * 3 // 2
+    assert set(new["models"]) == set(ck.upgrade_checkpoint(old)["models"])
+    assert set(new["counters"]) == set(ck.upgrade_checkpoint(old)["counters"])

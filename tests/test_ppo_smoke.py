@@ -69,7 +69,7 @@ def test_smoke_tags_and_model(tmp_path, env_id, crit):
     assert max(e.value for e in ea.Scalars("losses/replay_logprob_error")) < 1e-4
     ckpt = torch.load(os.path.join(run_dir, "model.pt"), weights_only=False)
     assert ckpt["global_step"] == 2048 and ckpt["obs_rms"]["mean"].shape[0] > 0
-    assert "actor_core.weight_hh" in ckpt["model"]
+    assert "actor_core.weight_hh" in ckpt["models"]["agent"]
     config = json.load(open(os.path.join(run_dir, "config.json")))
     assert config["reg"]["crit"] is crit
 
@@ -214,7 +214,7 @@ def test_nan_observation_stops_cleanly_and_keeps_model(tmp_path):
     assert res.returncode != 0
     assert "the observation went non-finite at step" in res.stderr and "Traceback" not in res.stderr
     (model,) = glob.glob(str(tmp_path / "runs" / "*" / "model.pt"))
-    weights = torch.load(model, weights_only=False)["model"]
+    weights = torch.load(model, weights_only=False)["models"]["agent"]
     assert all(torch.isfinite(w).all() for w in weights.values())
 
 
@@ -230,5 +230,5 @@ def test_all_envs_truncating_on_the_same_step(tmp_path, env_id):
     lengths = [e.value for e in ea.Scalars("charts/episodic_length")]
     returns = [e.value for e in ea.Scalars("charts/episodic_return")]
     assert len(lengths) == 2 * (2048 // 2 // 50) and set(lengths) == {50.0} and set(returns) == {50.0}
-    weights = torch.load(f"{run_dir}/model.pt", weights_only=False)["model"]
+    weights = torch.load(f"{run_dir}/model.pt", weights_only=False)["models"]["agent"]
     assert all(torch.isfinite(w).all() for w in weights.values())

@@ -1,4 +1,5 @@
-"""Are two runs the same? Compares every tensor of their model.pt and every TensorBoard scalar
+"""Are two runs the same? Compares every tensor of their model.pt (read in today's layout, so a
+run of an older tree compares) and every TensorBoard scalar
 (losses, returns, crit/ diagnostics; the wall-clock charts/SPS* and charts/train_time_s excepted) bit for bit.
 
     python benchmarks/checks/compare_runs.py runs/A runs/B     # exit 0 when identical, 1 otherwise
@@ -11,6 +12,8 @@ import sys
 
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from cleancrit.checkpoint import load_model
 
 
 def tensors(d: dict, prefix: str = "") -> dict[str, torch.Tensor]:
@@ -34,7 +37,7 @@ def scalars(run_dir: str) -> dict[str, list[tuple[int, float]]]:
 
 def compare(a: str, b: str) -> list[str]:
     diffs = []
-    ta, tb = (tensors(torch.load(f"{d}/model.pt", weights_only=False)) for d in (a, b))
+    ta, tb = (tensors(load_model(f"{d}/model.pt")) for d in (a, b))  # either layout
     if set(ta) != set(tb):
         diffs.append(f"model.pt entries differ: {sorted(set(ta) ^ set(tb))}")
     diffs += [f"model.pt {k} differs" for k in sorted(set(ta) & set(tb)) if not torch.equal(ta[k], tb[k])]

@@ -17,6 +17,7 @@ import sys
 import numpy as np
 import torch
 
+from cleancrit.checkpoint import upgrade_checkpoint, upgrade_model
 from cleancrit.evaluate import import_algo, make_eval_env
 
 torch.set_num_threads(1)
@@ -25,7 +26,9 @@ torch.set_num_threads(1)
 def probe(run_dir: str, checkpoint: str) -> str:
     config = json.load(open(f"{run_dir}/config.json"))
     module = import_algo(config["algo"])
-    state_dict = torch.load(f"{run_dir}/{checkpoint}", weights_only=False, map_location="cpu")
+    path = f"{run_dir}/{checkpoint}"
+    saved = torch.load(path, weights_only=False, map_location="cpu")
+    state_dict = upgrade_model(saved) if checkpoint == "model.pt" else upgrade_checkpoint(saved)
     envs = make_eval_env(config, None, 123, run_dir, False)
     policy = module.load_policy(state_dict, envs)
     actor, args = policy.actor, policy.args

@@ -23,6 +23,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 import crit_core  # noqa: E402
+from cleancrit.checkpoint import saved_obs_rms  # noqa: E402
 from cleancrit.evaluate import import_algo, load_agent_state, make_eval_env  # noqa: E402
 
 
@@ -32,7 +33,7 @@ def record_preact(run_dir: str, trajectories: int, steps: int) -> tuple[torch.Te
     (recomputed by the script's own ``rollout_preact`` from the states each step started from)."""
     config = json.load(open(os.path.join(run_dir, "config.json")))
     checkpoint = load_agent_state(run_dir)
-    envs = make_eval_env(config, checkpoint.get("obs_rms"), config["seed"], run_dir, False)
+    envs = make_eval_env(config, saved_obs_rms(checkpoint), config["seed"], run_dir, False)
     algo = import_algo(config.get("algo", "ppo"))
     policy = algo.load_policy(checkpoint, envs)
     preacts = []
