@@ -238,10 +238,16 @@ def _proportions_from_counts(counts: torch.Tensor, N: int) -> torch.Tensor:
     return counts / counts.new_tensor((c3, c3, 2 * c3, 2 * c3))
 
 
+def motif_weights(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
+    """[4, N, N]: the soft number of motifs 4, 5, 9, 10 that the pair (i, j) closes, W3 * M_k.
+    Every count and both losses are sums over it; training computes it once per call."""
+    W3, M = pair_masks_and_paths(W, amp, bias)
+    return W3 * M
+
+
 def motif_counts(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
     """Soft counts (Num4, Num5, Num9, Num10) of Eq. 17, differentiable in W."""
-    W3, M = pair_masks_and_paths(W, amp, bias)
-    return (W3 * M).sum(dim=(1, 2))
+    return motif_weights(W, amp=amp, bias=bias).sum(dim=(1, 2))
 
 
 def motif_proportions(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
@@ -250,10 +256,17 @@ def motif_proportions(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) 
 
 
 def motif_loss(
-    W: torch.Tensor, target: float | torch.Tensor = 0.1, *, amp: float = 1e3, bias: float = 5e-2
+    W: torch.Tensor,
+    target: float | torch.Tensor = 0.1,
+    *,
+    amp: float = 1e3,
+    bias: float = 5e-2,
+    weights: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """L_motif = ||p(W) - m*||^2."""
-    return ((motif_proportions(W, amp=amp, bias=bias) - target) ** 2).sum()
+    """L_motif = ||p(W) - m*||^2 (``weights``: motif_weights(W) when already computed)."""
+    weights = motif_weights(W, amp=amp, bias=bias) if weights is None else weights
+    props = _proportions_from_counts(weights.sum(dim=(1, 2)), W.shape[0])
+    return ((props - target) ** 2).sum()
 
 
 # --------------------------------------------------------------------------------------
@@ -289,17 +302,18 @@ def _crit_from_terms(W: torch.Tensor, motif_weights: torch.Tensor, form: str = "
 
 def criticality_terms(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2) -> torch.Tensor:
     """(Cri_4, Cri_5, Cri_9, Cri_10) of Eq. 18, differentiable in W."""
-    W3, M = pair_masks_and_paths(W, amp, bias)
-    return _crit_from_terms(W, W3 * M)[1]
+    return _crit_from_terms(W, motif_weights(W, amp=amp, bias=bias))[1]
 
 
-def criticality_loss(W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2, form: str = "values") -> torch.Tensor:
+def criticality_loss(
+    W: torch.Tensor, *, amp: float = 1e3, bias: float = 5e-2, form: str = "values", weights: torch.Tensor | None = None
+) -> torch.Tensor:
     """L_crit in one of its two forms (see ``_crit_from_terms``): ``values``, the mean squared
     Theorem-2 violation over the soft critical motifs with the motif weights held constant, or
     ``eq18``, sum_k Cri_k / C(N,3) through everything. Both are zero iff w_ij w_ji = w_ii w_jj on
-    every pair that sits in a motif."""
-    W3, M = pair_masks_and_paths(W, amp, bias)
-    return _crit_from_terms(W, W3 * M, form)[0]
+    every pair that sits in a motif. ``weights``: motif_weights(W) when already computed."""
+    weights = motif_weights(W, amp=amp, bias=bias) if weights is None else weights
+    return _crit_from_terms(W, weights, form)[0]
 
 
 def mutual_pair_penalty(W: torch.Tensor) -> torch.Tensor:
@@ -425,23 +439,23 @@ def regularizer_loss(W: torch.Tensor, cfg: CritConfig, scale: float = 1.0):
     ``mean_violation`` = sum_k Cri_k / sum_k Num_k (L_crit's value in the 'values' form)."""
     # the mutual-pair control only logs the motif terms: no autograd graph for them
     W_terms = W.detach() if cfg.crit_mode == "mutual" else W
-    W3, M = pair_masks_and_paths(W_terms, cfg.motif_amp, cfg.motif_bias)
-    motif_weights = W3 * M
-    counts = motif_weights.sum(dim=(1, 2))
-    props = _proportions_from_counts(counts, W.shape[0])
-    l_motif = ((props - cfg.motif_target) ** 2).sum()
-    l_crit, cri = _crit_from_terms(W_terms, motif_weights, cfg.crit_grad)
+    weights = motif_weights(W_terms, amp=cfg.motif_amp, bias=cfg.motif_bias)  # the four products, once
+    l_motif = motif_loss(W_terms, cfg.motif_target, weights=weights)
+    l_crit = criticality_loss(W_terms, form=cfg.crit_grad, weights=weights)
     if cfg.crit_mode == "mutual":
         loss = scale * cfg.lambda_mutual * mutual_pair_penalty(W)
     else:
         loss = scale * (cfg.lambda_motif * l_motif + cfg.lambda_crit * l_crit)
-    stats = {
-        "proportions": props.detach(),
-        "counts": counts.detach(),
-        "motif_loss": l_motif.detach(),
-        "criticality_loss": l_crit.detach(),
-        "mean_violation": (cri.sum() / counts.sum().clamp_min(1e-12)).detach(),
-    }
+    with torch.no_grad():  # the statistics
+        counts = weights.sum(dim=(1, 2))
+        cri = (pair_violation(W) * weights).sum(dim=(1, 2))
+        stats = {
+            "proportions": _proportions_from_counts(counts, W.shape[0]),
+            "counts": counts,
+            "motif_loss": l_motif.detach(),
+            "criticality_loss": l_crit.detach(),
+            "mean_violation": cri.sum() / counts.sum().clamp_min(1e-12),
+        }
     return loss, stats
 
 

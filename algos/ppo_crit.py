@@ -33,9 +33,9 @@ from torch.distributions import Categorical, Normal
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.envs import make_vector_env
+from cleancrit.envs import training_envs
 from cleancrit.plots import log_motif_scatter
-from cleancrit.run import Run
+from cleancrit.run import Run, check_finite
 
 
 @dataclass
@@ -170,10 +170,14 @@ PRESETS = {
 }
 
 
+ADDED_SETTINGS = {"recurrent_lr_scale": 1.0}
+"""Settings newer than some saved runs, with the value those runs trained with."""
+
+
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return cli.parse_cli(Args, "ppo", MAY_CHANGE_ON_RESUME, PRESETS)
+    return cli.parse_cli(Args, "ppo", MAY_CHANGE_ON_RESUME, PRESETS, ADDED_SETTINGS)
 
 
 def validate(args: Args) -> None:
@@ -359,10 +363,22 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
-    args = cli.args_from_dict(Args, checkpoint["args"])
+    args = cli.args_from_dict(Args, ADDED_SETTINGS | checkpoint["args"])
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
     agent.load_state_dict(checkpoint["models"]["agent"])
     return Policy(agent.eval(), args)
+
+
+def make_optimizer(agent: Agent, args: Args) -> torch.optim.Adam:
+    """Adam on the agent's trainable weights; with --recurrent-lr-scale the cores' W in a group
+    of its own (Adam moves every weight by about the same step, and W has N inputs per unit)."""
+    params = [p for p in agent.parameters() if p.requires_grad]
+    if args.recurrent_lr_scale != 1.0:
+        recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh") and p.requires_grad]
+        others = [p for p in params if all(p is not q for q in recurrent)]
+        lr = args.learning_rate * args.recurrent_lr_scale
+        params = [{"params": others}, {"params": recurrent, "lr": lr, "lr_scale": args.recurrent_lr_scale}]
+    return torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5, foreach=True)
 
 
 def train(args: Args, resume: dict | None = None):
@@ -375,26 +391,10 @@ def train(args: Args, resume: dict | None = None):
         return run.dir
     device = run.seed()
 
-    envs = make_vector_env(
-        args.env_id,
-        args.num_envs,
-        args.seed,
-        gamma=args.gamma,
-        run_dir=run.dir,
-        capture_video=args.capture_video,
-        max_episode_steps=args.max_episode_steps,
-        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
-    )
+    envs = training_envs(args, run.dir)
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
-    params = [p for p in agent.parameters() if p.requires_grad]
-    if args.recurrent_lr_scale != 1.0:  # Adam moves every weight by about the same step, and a
-        # core's W has N inputs per unit where U has the observation's few
-        recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh") and p.requires_grad]
-        others = [p for p in params if all(p is not q for q in recurrent)]
-        params = [{"params": others}, {"params": recurrent, "lr_scale": args.recurrent_lr_scale}]
-        params[1]["lr"] = args.learning_rate * args.recurrent_lr_scale
-    optimizer = torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5, foreach=True)
+    optimizer = make_optimizer(agent, args)
     # Algorithm 1: L = L_PPO + lambda_motif L_motif + lambda_crit L_crit on the actor's core
     regularizer = crit_core.Regularizer(agent.actor_core.W, args.reg, lr=args.learning_rate, dt=args.dt, cell=args.cell)
     optimizers = {"agent": optimizer} | ({"reg": regularizer.optimizer} if regularizer.optimizer else {})
@@ -426,12 +426,10 @@ def train(args: Args, resume: dict | None = None):
 
     with run.guard(lambda: global_step, close=(envs.close,)):
         for update in range(last_update + 1, num_updates + 1):
-            if args.anneal_lr:
-                for opt in optimizers.values():
-                    for group in opt.param_groups:
-                        group["lr"] = (
-                            (1.0 - (update - 1.0) / num_updates) * opt.defaults["lr"] * group.get("lr_scale", 1)
-                        )
+            frac = 1.0 - (update - 1.0) / num_updates
+            for opt in optimizers.values() if args.anneal_lr else ():
+                for group in opt.param_groups:
+                    group["lr"] = frac * opt.defaults["lr"] * group.get("lr_scale", 1)
 
             for step in range(T):
                 global_step += E
@@ -439,9 +437,9 @@ def train(args: Args, resume: dict | None = None):
                 h_actor_buf[step], h_critic_buf[step] = h_a, h_c
                 with torch.no_grad():
                     s_a, s_c, h_a, h_c, _ = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
-                    if not (torch.isfinite(h_a).all() and torch.isfinite(h_c).all()):
-                        what = "the observation" if not torch.isfinite(next_obs).all() else "a recurrent state"
-                        raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+                    check_finite(
+                        global_step, {"the observation": next_obs, "the actor's state": h_a, "the critic's state": h_c}
+                    )
                     dist = agent.dist(s_a[0])
                     action = dist.sample()
                     logprobs[step] = agent.log_prob(dist, action)
@@ -528,16 +526,13 @@ def train(args: Args, resume: dict | None = None):
                     pg_loss = torch.max(
                         -mb_adv * ratio, -mb_adv * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)
                     ).mean()
+                    v_err = (newvalue - b_returns[:, mb]) ** 2
                     if args.clip_vloss:
                         v_clipped = b_values[:, mb] + (newvalue - b_values[:, mb]).clamp(
                             -args.clip_coef, args.clip_coef
                         )
-                        v_loss = (
-                            0.5
-                            * torch.max((newvalue - b_returns[:, mb]) ** 2, (v_clipped - b_returns[:, mb]) ** 2).mean()
-                        )
-                    else:
-                        v_loss = 0.5 * ((newvalue - b_returns[:, mb]) ** 2).mean()
+                        v_err = torch.max(v_err, (v_clipped - b_returns[:, mb]) ** 2)
+                    v_loss = 0.5 * v_err.mean()
                     entropy_loss = entropy.mean()
                     loss = pg_loss - args.ent_coef * entropy_loss + v_loss * args.vf_coef
                     lyap_loss = regularizer.lyapunov_loss(
@@ -546,16 +541,11 @@ def train(args: Args, resume: dict | None = None):
                     if lyap_loss is not None:
                         loss = loss + lyap_loss
 
-                    if not torch.isfinite(loss):  # stop before the weights are touched
-                        raise FloatingPointError(
-                            f"PPO loss is {loss.item()} at step {global_step} "
-                            f"(policy {pg_loss.item()}, value {v_loss.item()})"
-                        )
+                    check_finite(global_step, {"PPO loss": loss})  # before the weights are touched
                     optimizer.zero_grad()
                     loss.backward()
                     grad_norm = nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
-                    if not torch.isfinite(grad_norm):
-                        raise FloatingPointError(f"PPO gradient norm is {grad_norm.item()} at step {global_step}")
+                    check_finite(global_step, {"PPO gradient norm": grad_norm})
                     regularizer.before_step(minibatch_count)  # after clipping: see crit_core.Regularizer
                     optimizer.step()
                     regularizer.after_step(minibatch_count)
@@ -575,16 +565,10 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/clipfrac", np.mean(clipfracs), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if regularizer.stats is not None:
-                for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
-                    writer.add_scalar(f"crit/{k}", v, global_step)
+            diagnostics.log_regularizer(writer, regularizer.stats, global_step)
             run.progress(global_step, diag)
-            run.boundary(  # checkpoint when due; exit on a stop request
-                update,
-                global_step,
-                dict(update=update, minibatch_count=minibatch_count, diag=diag),
-                last=update == num_updates,
-            )
+            counters = dict(update=update, minibatch_count=minibatch_count, diag=diag)
+            run.boundary(update, global_step, counters, last=update == num_updates)  # checkpoint; stop if asked
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

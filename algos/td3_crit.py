@@ -25,11 +25,9 @@ episode start); the same TensorBoard series continues. ``load_policy`` is the co
 from __future__ import annotations
 
 import copy
-import time
 from dataclasses import dataclass, field
 from typing import Literal
 
-import gymnasium as gym
 import numpy as np
 import torch
 import torch.nn as nn
@@ -37,12 +35,12 @@ import tyro
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.envs import make_vector_env
+from cleancrit.envs import training_envs
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
 from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, unroll
 from cleancrit.replay import SequenceReplayBuffer
-from cleancrit.run import Run
+from cleancrit.run import Run, check_finite
 
 
 @dataclass
@@ -310,21 +308,8 @@ def train(args: Args, resume: dict | None = None):
 
     device = run.seed()
 
-    envs = make_vector_env(
-        args.env_id,
-        args.num_envs,
-        args.seed,
-        normalize=False,
-        run_dir=run.dir,
-        capture_video=args.capture_video,
-        max_episode_steps=args.max_episode_steps,
-        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
-    )
-    if not isinstance(envs.single_action_space, gym.spaces.Box):
-        raise ValueError(f"{args.env_id}: TD3 needs continuous (Box) actions, got {envs.single_action_space}")
+    envs = training_envs(args, run.dir, normalize=False, continuous="TD3")
     obs_shape = envs.single_observation_space.shape
-    if len(obs_shape) != 1:
-        raise ValueError(f"{args.env_id}: TD3 here takes vector observations, got shape {obs_shape}")
     act_space = envs.unwrapped.single_action_space  # the env's bounds (ClipAction's space is unbounded)
     act_dim = act_space.shape[0]
     in_dim = obs_shape[0] + (act_dim if reads_prev_action(args) else 0)
@@ -360,8 +345,8 @@ def train(args: Args, resume: dict | None = None):
     # counters (restored on resume)
     E = args.num_envs
     global_step = run.start_step
-    num_updates, next_log, next_diag, learn_step, diag, regularizer.stats = run.counters(
-        num_updates=0, next_log=args.log_every, next_diag=0, learn_start=None, diag={}, reg_stats=None
+    num_updates, next_log, next_diag, diag, regularizer.stats = run.counters(
+        num_updates=0, next_log=args.log_every, next_diag=0, diag={}, reg_stats=None
     )
     writer = run.open(f"{args.total_timesteps} steps", f"{num_updates} updates")
     # A resumed run reseeds its envs from the step it resumes at and its episodes restart: the
@@ -373,25 +358,15 @@ def train(args: Args, resume: dict | None = None):
     if not resume:
         log_motif_scatter(writer, actor.core.W, args.reg, 0, "before")
     run.restore_rng()  # last: building the nets and envs drew from the RNGs
-    # charts/SPS_learning counts from this session's start, or from its first update
-    learn_start = (time.time(), global_step) if learn_step is not None else None
     last_window, diag_step = None, None  # the latest learning window, for the final diagnostics
 
     def counters():
         """The loop's counters at a step boundary (run.keep registered the rest)."""
-        learned_from = None if learn_start is None else learn_start[1]
         return dict(
-            num_updates=num_updates,
-            next_log=next_log,
-            next_diag=next_diag,
-            learn_start=learned_from,
-            diag=diag,
-            reg_stats=regularizer.stats,
+            num_updates=num_updates, next_log=next_log, next_diag=next_diag, diag=diag, reg_stats=regularizer.stats
         )
 
-    evaluator = TrainingEvaluator(args)
-    if resume:  # the previous process evaluated this step before its checkpoint
-        evaluator.last_step = global_step
+    evaluator = TrainingEvaluator(args, resumed_at=global_step if resume else None)
     with run.guard(lambda: global_step, close=(envs.close, evaluator.close)):
         while global_step < args.total_timesteps:
             # A step boundary: the previous env step and its learning update are complete.
@@ -409,9 +384,7 @@ def train(args: Args, resume: dict | None = None):
                 entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
                 core_out = actor.core(x[None], h, reset[None])
                 s, h = core_out.states, core_out.last
-                if not torch.isfinite(h).all():
-                    what = "the observation" if not np.isfinite(obs).all() else "the actor's recurrent state"
-                    raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+                check_finite(global_step, {"the observation": obs, "the actor's recurrent state": h})
                 action = actor(s[0])
                 action += torch.randn_like(action) * actor.scale * args.exploration_noise
                 action = action.clamp(actor.center - actor.scale, actor.center + actor.scale).cpu().numpy()
@@ -423,9 +396,7 @@ def train(args: Args, resume: dict | None = None):
             real_next_obs = next_obs.copy()  # SAME_STEP autoreset: a done's next_obs is the reset one
             for i in np.flatnonzero(ended):
                 real_next_obs[i] = infos["final_obs"][i]
-            if not (np.isfinite(reward).all() and np.isfinite(real_next_obs).all()):  # keep it out of the replay
-                what = "the reward" if not np.isfinite(reward).all() else "the observation"
-                raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+            check_finite(global_step, {"the reward": reward, "the observation": real_next_obs})  # not into the replay
             rb.add(obs, prev_action, action, reward, real_next_obs, term, start, actor_state=entering)
             run.log_episodes(infos, global_step)
             obs, start = next_obs, ended
@@ -434,8 +405,7 @@ def train(args: Args, resume: dict | None = None):
             if global_step < args.learning_starts or (global_step // E) % args.train_every or not rb.sampleable(window):
                 continue
             # Learn from a batch of windows [window, batch, ...].
-            if learn_start is None:
-                learn_start = (time.time(), global_step)
+            run.learning(global_step)  # (charts/SPS_learning counts from the first update)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
             a_starts, a_h0 = actor_window(b, starts)  # the actor's window: from zero or its stored state
@@ -460,29 +430,21 @@ def train(args: Args, resume: dict | None = None):
             qf1_loss = ((q1 - target) ** 2 * weight).sum()
             qf2_loss = ((q2 - target) ** 2 * weight).sum()
             qf_loss = qf1_loss + qf2_loss
-            if not torch.isfinite(qf_loss):
-                raise FloatingPointError(f"critic loss is {qf_loss.item()} at step {global_step}")
+            check_finite(global_step, {"critic loss": qf_loss})
             q_optimizer.zero_grad()
             qf_loss.backward()
             q_optimizer.step()
             num_updates += 1
 
             if num_updates % args.policy_frequency == 0:
-                # the trace (for --crit-mode lyapunov) only when it is used
-                s_a, trace_a = (
-                    unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=True)
-                    if regularizer.lyapunov
-                    else (unroll(actor.core, x, a_starts, args.memory, h0=a_h0), None)
-                )
+                out = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=regularizer.lyapunov)
+                s_a, trace_a = out if regularizer.lyapunov else (out, None)  # (the trace for --crit-mode lyapunov)
                 # the critic's states from this update (detached): the actor's gradient flows
                 # through the action only, as in feed-forward TD3
                 actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
-                if not torch.isfinite(actor_loss):
-                    raise FloatingPointError(f"actor loss is {actor_loss.item()} at step {global_step}")
+                check_finite(global_step, {"actor loss": actor_loss})
                 actor_updates = num_updates // args.policy_frequency
-                lyap_loss = regularizer.lyapunov_loss(
-                    trace_a, actor_updates, burn_in=args.burn_in
-                )  # --crit-mode lyapunov
+                lyap_loss = regularizer.lyapunov_loss(trace_a, actor_updates, burn_in=args.burn_in)  # lyapunov mode
                 if lyap_loss is not None:
                     actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()
@@ -505,15 +467,7 @@ def train(args: Args, resume: dict | None = None):
                 writer.add_scalar("losses/qf2_loss", qf2_loss.item(), global_step)
                 writer.add_scalar("losses/qf_loss", qf_loss.item() / 2.0, global_step)
                 writer.add_scalar("losses/actor_loss", actor_loss.item(), global_step)
-                if regularizer.stats is not None:
-                    for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
-                        writer.add_scalar(f"crit/{k}", v, global_step)
-                if global_step > learn_start[1]:  # the rate while learning, without the random warm-up
-                    writer.add_scalar(
-                        "charts/SPS_learning",
-                        (global_step - learn_start[1]) / (time.time() - learn_start[0]),
-                        global_step,
-                    )
+                diagnostics.log_regularizer(writer, regularizer.stats, global_step)
                 run.progress(global_step, diag)
         if last_window is not None and diag_step != global_step:  # the final diagnostics
             diag = log_diagnostics(writer, actor, args, global_step, *last_window)

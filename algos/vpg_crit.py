@@ -33,9 +33,9 @@ from torch.distributions import Categorical, Normal
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.envs import make_vector_env
+from cleancrit.envs import training_envs
 from cleancrit.plots import log_motif_scatter
-from cleancrit.run import Run
+from cleancrit.run import Run, check_finite
 
 
 @dataclass
@@ -326,16 +326,7 @@ def train(args: Args, resume: dict | None = None):
 
     device = run.seed()
 
-    envs = make_vector_env(
-        args.env_id,
-        args.num_envs,
-        args.seed,
-        gamma=args.gamma,
-        run_dir=run.dir,
-        capture_video=args.capture_video,
-        max_episode_steps=args.max_episode_steps,
-        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
-    )
+    envs = training_envs(args, run.dir)
     obs_shape = envs.single_observation_space.shape
     agent = Agent(obs_shape, envs.single_action_space, args).to(device)
     critic_modules = (agent.critic_core, agent.critic_head)
@@ -377,12 +368,9 @@ def train(args: Args, resume: dict | None = None):
 
     with run.guard(lambda: global_step, close=(envs.close,)):
         for update in range(last_update + 1, num_updates + 1):
-            if args.anneal_lr:
-                frac = 1.0 - (update - 1.0) / num_updates
-                pi_optimizer.param_groups[0]["lr"] = frac * args.learning_rate
-                vf_optimizer.param_groups[0]["lr"] = frac * args.vf_learning_rate
-                if regularizer.optimizer:
-                    regularizer.optimizer.param_groups[0]["lr"] = frac * regularizer.optimizer.defaults["lr"]
+            frac = 1.0 - (update - 1.0) / num_updates
+            for opt in optimizers.values() if args.anneal_lr else ():
+                opt.param_groups[0]["lr"] = frac * opt.defaults["lr"]
 
             for step in range(T):
                 global_step += E
@@ -390,9 +378,9 @@ def train(args: Args, resume: dict | None = None):
                 h_actor_buf[step], h_critic_buf[step] = h_a, h_c
                 with torch.no_grad():
                     s_a, s_c, h_a, h_c = agent.run_cores(next_obs[None], h_a, h_c, next_start[None])
-                    if not (torch.isfinite(h_a).all() and torch.isfinite(h_c).all()):
-                        what = "the observation" if not torch.isfinite(next_obs).all() else "a recurrent state"
-                        raise FloatingPointError(f"{what} went non-finite at step {global_step}")
+                    check_finite(
+                        global_step, {"the observation": next_obs, "the actor's state": h_a, "the critic's state": h_c}
+                    )
                     dist = agent.dist(s_a[0])
                     action = dist.sample()
                     logprobs[step] = agent.log_prob(dist, action)
@@ -466,22 +454,16 @@ def train(args: Args, resume: dict | None = None):
             lyap_loss = regularizer.lyapunov_loss(trace_a, update, b_va0)  # --crit-mode lyapunov
             if lyap_loss is not None:
                 pg_loss = pg_loss + lyap_loss
-            if not torch.isfinite(pg_loss):  # stop before the weights are touched
-                raise FloatingPointError(f"policy loss is {pg_loss.item()} at step {global_step}")
+            check_finite(global_step, {"policy loss": pg_loss})  # before the weights are touched
             pi_optimizer.zero_grad()
             pg_loss.backward()
             nn.utils.clip_grad_norm_(pi_params, args.max_grad_norm)
             regularizer.before_step(update)  # after clipping: see crit_core.Regularizer
             pi_optimizer.step()
             regularizer.after_step(update)
-            with torch.no_grad():
-                approx_kl = (
-                    newlogprob
-                    - agent.log_prob(
-                        agent.dist(agent.features(agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]),
-                        b_actions,
-                    )
-                ).mean()
+            with torch.no_grad():  # how far the step moved the policy on the same chunks
+                s_new = agent.features(agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]
+                approx_kl = (newlogprob - agent.log_prob(agent.dist(s_new), b_actions)).mean()
 
             # Value baseline: regression on the returns, vf_epochs x num_minibatches steps.
             num_seqs = b_obs.shape[1]
@@ -493,8 +475,7 @@ def train(args: Args, resume: dict | None = None):
                     mb = perm[begin : begin + mb_seqs]
                     s_c, _ = agent.features(agent.critic_core, x[:, mb], b_hc0[mb], b_starts[:, mb])
                     v_loss = 0.5 * ((agent.value(s_c) - b_returns[:, mb]) ** 2).mean()
-                    if not torch.isfinite(v_loss):
-                        raise FloatingPointError(f"value loss is {v_loss.item()} at step {global_step}")
+                    check_finite(global_step, {"value loss": v_loss})
                     vf_optimizer.zero_grad()
                     v_loss.backward()
                     nn.utils.clip_grad_norm_(vf_params, args.max_grad_norm)
@@ -510,13 +491,9 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/approx_kl", approx_kl.item(), global_step)
             writer.add_scalar("losses/explained_variance", explained_var, global_step)
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
-            if regularizer.stats is not None:
-                for k, v in diagnostics.regularizer_scalars(regularizer.stats).items():
-                    writer.add_scalar(f"crit/{k}", v, global_step)
+            diagnostics.log_regularizer(writer, regularizer.stats, global_step)
             run.progress(global_step, diag)
-            run.boundary(  # checkpoint when due; exit on a stop request
-                update, global_step, dict(update=update, diag=diag), last=update == num_updates
-            )
+            run.boundary(update, global_step, dict(update=update, diag=diag), last=update == num_updates)
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

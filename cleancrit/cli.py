@@ -56,16 +56,19 @@ def check_same_config(saved: dict, current: dict, may_change: Iterable[str] = ()
         )
 
 
-def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None = None):
+def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None = None, added: dict | None = None):
     """``tyro.cli(Args)`` with the recipe's ``--resume`` and, when ``presets`` is given,
     ``--preset NAME`` (its values become the defaults, explicit flags still override them).
-    Returns ``(args, checkpoint)``, the checkpoint None for a new run; ValueError with one line
-    for an unknown preset, a missing/corrupt/other-algo run directory or a changed setting."""
+    ``added``: settings newer than some saved runs, with the value those runs had (a run saved
+    without the setting resumes with it). Returns ``(args, checkpoint)``, the checkpoint None
+    for a new run; ValueError with one line for an unknown preset, a missing/corrupt/other-algo
+    run directory or a changed setting."""
     import tyro  # only the scripts need it
 
     args = tyro.cli(Args)
     if args.resume:
         ckpt = load_checkpoint(args.resume, algo=algo)
+        ckpt["args"] = (added or {}) | ckpt["args"]
         args = tyro.cli(Args, default=args_from_dict(Args, ckpt["args"] | {"resume": args.resume}))
         check_same_config(ckpt["args"], dataclasses.asdict(args), may_change)
         return args, ckpt

@@ -76,6 +76,13 @@ def regularizer_scalars(stats: dict) -> dict[str, float]:
     return out
 
 
+def log_regularizer(writer, stats: dict | None, step: int) -> None:
+    """The regularizer's latest statistics (``Regularizer.stats``; None before its first
+    update or when it is off) under crit/."""
+    for k, v in regularizer_scalars(stats).items() if stats is not None else ():
+        writer.add_scalar(f"crit/{k}", v, step)
+
+
 def diagnostics(
     W: torch.Tensor,
     cfg: cc.CritConfig,

@@ -164,6 +164,29 @@ def make_vector_env(
     return envs
 
 
+def training_envs(args, run_dir: str, normalize: bool = True, continuous: str | None = None):
+    """``make_vector_env`` from a script's Args (env id, number of envs, seed, gamma, video,
+    episode limit, sensor faults). ``continuous``: the algorithm's name when it needs Box
+    actions and vector observations (a one-line ValueError otherwise)."""
+    envs = make_vector_env(
+        args.env_id,
+        args.num_envs,
+        args.seed,
+        gamma=args.gamma,
+        normalize=normalize,
+        run_dir=run_dir,
+        capture_video=args.capture_video,
+        max_episode_steps=args.max_episode_steps,
+        sensor_noise=dict(flicker_p=args.flicker_p, noise_std=args.obs_noise_std, dropout_p=args.sensor_dropout_p),
+    )
+    if continuous and not isinstance(envs.single_action_space, gym.spaces.Box):
+        raise ValueError(f"{args.env_id}: {continuous} needs continuous (Box) actions, got {envs.single_action_space}")
+    if continuous and len(envs.single_observation_space.shape) != 1:
+        shape = envs.single_observation_space.shape
+        raise ValueError(f"{args.env_id}: {continuous} here takes vector observations, got shape {shape}")
+    return envs
+
+
 def clip_actions(envs):
     """Actions clipped to the env's bounds, its action spaces unbounded: Gymnasium's vector
     ClipAction, as one np.clip over the batch (its own clips each env's action in turn)."""

@@ -127,11 +127,12 @@ class TrainingEvaluator:
     depends on the weights alone. Logs ``charts/eval_return`` and ``charts/eval_length``
     (means over the episodes). It draws from no global RNG: training runs as it would without it."""
 
-    def __init__(self, args):
-        """``args``: the script's Args (eval_every, eval_episodes, seed and the env settings)."""
+    def __init__(self, args, resumed_at: int | None = None):
+        """``args``: the script's Args (eval_every, eval_episodes, seed and the env settings);
+        ``resumed_at``: a resumed run's step (its previous process evaluated there)."""
         self.every, self.episodes, self.seed = args.eval_every, args.eval_episodes, args.seed + 10_000
         self.envs = make_eval_env(dataclasses.asdict(args), None, self.seed, "", False) if self.every else None
-        self.last_step = None
+        self.last_step = resumed_at
 
     def due(self, step: int) -> bool:
         """An evaluation is due at the first step boundary at or after each multiple of every."""

@@ -442,16 +442,10 @@ def stratified_bootstrap(scores_per_task: list[np.ndarray], reps: int, seed: int
 
 
 def mean_and_band(ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Across seeds (rows), ignoring NaN: mean, 95% t-interval low/high (NaN where fewer than two
-    seeds), seed count per column."""
-    finite = np.isfinite(ys)
-    n = finite.sum(0)
-    total = np.where(finite, ys, 0.0).sum(0)
-    mean = np.where(n > 0, total / np.maximum(n, 1), np.nan)
-    squares = np.where(finite, (ys - mean) ** 2, 0.0).sum(0)
-    sem = np.sqrt(squares / np.maximum(n - 1, 1) / np.maximum(n, 1))
-    half = np.where(n > 1, scipy.stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sem, np.nan)
-    return mean, mean - half, mean + half, n
+    """Across seeds (rows), ignoring NaN: mean, 95% t-interval low/high (stats.t_interval; NaN
+    where fewer than two seeds), seed count per column."""
+    mean, half = np.array([stats.t_interval(column) for column in ys.T], dtype=float).reshape(-1, 2).T
+    return mean, mean - half, mean + half, np.isfinite(ys).sum(0)
 
 
 # ----------------------------------------------------------------------------- the tables

@@ -68,6 +68,10 @@ class Run:
         self.stop = StopFlag(stop_unit)
         self.writer, self.device = None, torch.device("cpu")
         self.kept = None  # what the checkpoint holds: see keep()
+        # charts/SPS_learning (off-policy: the rate once learning has begun) counts from the
+        # first update, or from this session's start when a resumed run had begun learning
+        self._learning = None  # (time, step), set by learning()
+        self._resumed_learning = bool(resume and resume["counters"].get("learn_start") is not None)
         every = args.checkpoint_every  # in steps for the off-policy loops: the next one due
         self._next_checkpoint = (self.start_step // every + 1) * every if every else None
 
@@ -156,7 +160,14 @@ class Run:
                 flush=True,
             )
         self._start_time = time.time()
+        if self._resumed_learning:
+            self._learning = (self._start_time, self.start_step)
         return self.writer
+
+    def learning(self, global_step: int) -> None:
+        """Off-policy loops: an update happens at ``global_step`` (the first starts charts/SPS_learning)."""
+        if self._learning is None:
+            self._learning = (time.time(), global_step)
 
     def wall_time(self) -> float:
         """Training time of this run over all its sessions, in seconds."""
@@ -178,7 +189,7 @@ class Run:
                 "args": dataclasses.asdict(self.args),
                 "run_name": self.name,
                 "global_step": global_step,
-                "counters": counters,
+                "counters": counters | self._learning_counter(),
                 "models": {name: net.state_dict() for name, net in kept["models"].items()},
                 "optimizers": {name: opt.state_dict() for name, opt in kept["optimizers"].items()},
                 "env_state": env_state(kept["envs"]),
@@ -196,6 +207,11 @@ class Run:
         if every and self.stop.unit == "step":
             self._next_checkpoint = (global_step // every + 1) * every
         return global_step
+
+    def _learning_counter(self) -> dict:
+        if self.stop.unit != "step":
+            return {}
+        return {"learn_start": None if self._learning is None else self._learning[1]}
 
     def boundary(self, at: int, global_step: int, counters: dict, last: bool = False) -> None:
         """The loop's boundary after update ``at`` (at step ``at`` for the off-policy loops):
@@ -238,6 +254,9 @@ class Run:
         sps = self.sps(global_step)
         self.writer.add_scalar("charts/SPS", sps, global_step)
         self.writer.add_scalar("charts/train_time_s", self.wall_time(), global_step)  # resumes add up
+        if self._learning is not None and global_step > self._learning[1]:  # without the random warm-up
+            rate = (global_step - self._learning[1]) / (time.time() - self._learning[0])
+            self.writer.add_scalar("charts/SPS_learning", rate, global_step)
         ret = f"{np.mean(self.recent_returns):8.1f}" if self.recent_returns else "     n/a"
         props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
         print(
@@ -356,6 +375,19 @@ class StopFlag:
             flush=True,
         )
         raise SystemExit(128 + (self.signum or signal.SIGINT))
+
+
+def check_finite(step: int, values: dict) -> None:
+    """Stop the run at the first of ``values`` (a description -> tensor, array or number)
+    that holds a NaN or Inf, with a FloatingPointError that ``Run.guard`` completes with what
+    is kept on disk: "<description> is nan at step S" for a number, "... went non-finite" else."""
+    for name, value in values.items():
+        is_tensor = isinstance(value, torch.Tensor)
+        if bool(torch.isfinite(value).all() if is_tensor else np.isfinite(value).all()):
+            continue
+        if (value.dim() if is_tensor else np.ndim(value)) == 0:
+            raise FloatingPointError(f"{name} is {float(value)} at step {step}")
+        raise FloatingPointError(f"{name} went non-finite at step {step}")
 
 
 def kept(run_dir: str, last_checkpoint: int | None) -> str:

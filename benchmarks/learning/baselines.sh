@@ -7,7 +7,16 @@
 #   bash benchmarks/learning/baselines.sh full [SEEDS]      # recurrent PPO, five full-state tasks
 #   bash benchmarks/learning/baselines.sh reference [SEEDS] # the feed-forward reference on the same tasks
 #   bash benchmarks/learning/baselines.sh masked [SEEDS]    # -P / -V tasks: recurrent and --no-memory
-#   STEPS=150000 RUNS_DIR=runs_probe bash benchmarks/learning/baselines.sh full 1-3   # a short probe, apart
+#   bash benchmarks/learning/baselines.sh variant SEEDS SUFFIX FLAGS...   # recurrent PPO with FLAGS, as _baselineSUFFIX
+#   bash benchmarks/learning/baselines.sh pairs SEEDS SUFFIX FLAGS...     # the same beside the reference, seed by seed
+#   STEPS=150000 RUNS_DIR=runs_probe ENVS=HalfCheetah-v5 bash benchmarks/learning/baselines.sh full 1-3   # a probe, apart
+#
+# The HalfCheetah probe (150k steps, seeds 1-3, results/ppo_learning.md "Baselines"):
+#   export STEPS=150000 RUNS_DIR=runs_probe ENVS=HalfCheetah-v5
+#   bash benchmarks/learning/baselines.sh full 1-3; bash benchmarks/learning/baselines.sh reference 1-3
+#   bash benchmarks/learning/baselines.sh variant 1-3 _nomem --no-memory
+#   bash benchmarks/learning/baselines.sh variant 1-3 _tkl02 --target-kl 0.02
+#   bash benchmarks/learning/baselines.sh variant 1-3 _wlr01 --recurrent-lr-scale 0.1
 #   python benchmarks/tables/baselines.py --record        # the table, and the seeds into recorded_baselines.csv
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -21,11 +30,18 @@ MASKED="cleancrit/HalfCheetah-P-v5 cleancrit/Hopper-P-v5 cleancrit/Walker2d-P-v5
 sweep() {  # sweep SUFFIX ENVS... [-- flags]
   local suffix=$1; shift
   python -m cleancrit.sweep --algos ppo --variants vanilla --seeds "$SEEDS" --total-timesteps "$STEPS" \
-    --workers 2 --threads-per-run 1 --runs-dir "$RUNS" --exp-suffix "$suffix" --env-ids "$@"
+    --workers "${WORKERS:-2}" --threads-per-run 1 --runs-dir "$RUNS" --exp-suffix "$suffix" --env-ids "$@"
 }
 
 case ${1:-} in
   full) sweep _baseline $FULL ;;
+  variant) suffix=$3; shift 3; sweep "_baseline$suffix" $FULL -- "$@" ;;
+  pairs) suffix=$3; shift 3  # each seed's reference and recurrent run side by side: comparable wall times
+    for seed in $(python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS"); do
+      SEEDS=$seed WORKERS=1 sweep "_baseline$suffix" $FULL -- "$@" &
+      bash "$0" reference "$seed" &
+      wait
+    done ;;
   masked) sweep _baseline $MASKED
           sweep _baseline_nomem $MASKED -- --no-memory ;;
   reference)
@@ -33,5 +49,5 @@ case ${1:-} in
     for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d '"$RUNS"'/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
       OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' --runs-dir '"$RUNS"' \
       > "'"$RUNS"'/reference_${0//\//-}_$1.log" 2>&1' ;;
-  *) echo "usage: $0 full|reference|masked [SEEDS]" >&2; exit 2 ;;
+  *) echo "usage: $0 full|reference|masked [SEEDS] | variant SEEDS SUFFIX FLAGS..." >&2; exit 2 ;;
 esac

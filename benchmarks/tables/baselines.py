@@ -26,6 +26,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from seed_intervals import cpu_name  # noqa: E402
 
 GROUPS = ("ppo_vanilla_baseline", "ppo_vanilla_baseline_nomem", "ppo_mlp_reference")
+"""The study's groups, listed first; other ppo_vanilla_baseline<suffix> groups (baselines.sh
+variant) follow them."""
 AT = (50_000, 150_000, 500_000, 1_000_000)
 # CleanRL's ppo_continuous_action.py, MuJoCo v4, 1M steps, 3 seeds: last-100 mean, mean +- std
 # over seeds (its docs/benchmark/ppo_continuous_action.md)
@@ -47,9 +49,14 @@ def seed_row(run: report.Run) -> dict:
     series = run.scalars.get(report.RETURN_TAG)
     last100 = float(series.values[-100:].mean()) if series is not None and len(series.values) else math.nan
     row = {"env_id": run.env_id, "exp_name": run.exp_name, "seed": run.seed, "last100": last100}
-    for step in AT:
-        row[f"mean20_at_{step // 1000}k"] = report.run_return(run, step, 20)
+    for step in AT:  # a run asked for `step` steps ends a rollout short of it: its end stands in
+        at = min(step, run.last_step) if report.nominal_length(run) >= step else step
+        row[f"mean20_at_{step // 1000}k"] = report.run_return(run, at, 20)
     return row | {"train_s": run.training_seconds(), "cpu": cpu_name()}
+
+
+def in_study(exp_name: str) -> bool:
+    return exp_name in GROUPS or exp_name.startswith("ppo_vanilla_baseline")
 
 
 def read_recorded(path: str) -> list[dict]:
@@ -74,7 +81,7 @@ def main(args: Args) -> int:
         paths = report.find_runs(args.runs_dir, "*__ppo_*")
     except report.ReportError:
         paths = []
-    runs = [r for r in map(report.load_run, paths) if r is not None and r.finished and r.exp_name in GROUPS]
+    runs = [r for r in map(report.load_run, paths) if r is not None and r.finished and in_study(r.exp_name)]
     on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
     recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
     rows = recorded | on_disk  # a run on disk replaces its recorded row
@@ -95,14 +102,15 @@ def main(args: Args) -> int:
     )
     for env in sorted({k[0] for k in rows}):
         anchor = CLEANRL.get(env.split("/")[-1].split("-")[0])
-        for group in GROUPS:
+        variants = sorted({g for (e, g, _) in rows if e == env and g not in GROUPS})
+        for group in (*GROUPS, *variants):
             seeds = [row for (e, g, _), row in sorted(rows.items()) if e == env and g == group]
             if not seeds:
                 continue
             cells = [mean_std([r["last100"] for r in seeds])]
             cells += [mean_std([r[f"mean20_at_{s // 1000}k"] for r in seeds]) for s in AT]
             cells.append(mean_std([r["train_s"] for r in seeds]))
-            cleanrl = f"{anchor[0]} +- {anchor[1]}" if anchor and group != "ppo_vanilla_baseline_nomem" else ""
+            cleanrl = f"{anchor[0]} +- {anchor[1]}" if anchor and group in GROUPS[::2] else ""
             print(f"| {env} | {group} | {len(seeds)} | " + " | ".join(cells) + f" | {cleanrl} |")
     return 0
 
