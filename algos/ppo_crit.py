@@ -76,8 +76,9 @@ class Args:
     """total environment steps"""
     learning_rate: float = 3e-4
     """Adam learning rate"""
-    recurrent_lr_scale: float = 1.0
-    """the learning rate of the cores' recurrent weights W, as a multiple of --learning-rate"""
+    recurrent_lr_scale: float = 0.1
+    """the learning rate of the cores' recurrent weights W, as a multiple of --learning-rate
+    (Adam moves each weight by about the rate per step, and W has N inputs per unit)"""
     num_envs: int = 8
     """parallel environments"""
     num_steps: int = 256
@@ -156,6 +157,7 @@ MAY_CHANGE_ON_RESUME = ("total_timesteps", "checkpoint_every", "diag_every", "th
 PRESETS = {
     "paper": dict(
         learning_rate=3e-5,
+        recurrent_lr_scale=1.0,
         num_envs=1,
         num_steps=2048,
         update_epochs=1,
@@ -370,8 +372,8 @@ def load_policy(checkpoint: dict, envs) -> Policy:
 
 
 def make_optimizer(agent: Agent, args: Args) -> torch.optim.Adam:
-    """Adam on the agent's trainable weights; with --recurrent-lr-scale the cores' W in a group
-    of its own (Adam moves every weight by about the same step, and W has N inputs per unit)."""
+    """Adam on the agent's trainable weights, the cores' W in a group of its own at
+    --recurrent-lr-scale times the rate (unless that is 1)."""
     params = [p for p in agent.parameters() if p.requires_grad]
     if args.recurrent_lr_scale != 1.0:
         recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh") and p.requires_grad]
