@@ -386,7 +386,7 @@ def check_finite(step: int, values: dict) -> None:
         if bool(torch.isfinite(value).all() if is_tensor else np.isfinite(value).all()):
             continue
         if (value.dim() if is_tensor else np.ndim(value)) == 0:
-            raise FloatingPointError(f"{name} is {float(value)} at step {step}")
+            raise FloatingPointError(f"{name} is {float(value.detach() if is_tensor else value)} at step {step}")
         raise FloatingPointError(f"{name} went non-finite at step {step}")
 
 
