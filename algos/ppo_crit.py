@@ -570,7 +570,7 @@ def train(args: Args, resume: dict | None = None):
             diagnostics.log_regularizer(writer, regularizer.stats, global_step)
             run.progress(global_step, diag)
             counters = dict(update=update, minibatch_count=minibatch_count, diag=diag)
-            run.boundary(update, global_step, counters, last=update == num_updates)  # checkpoint; stop if asked
+            run.boundary(global_step, counters, update=update, last=update == num_updates)  # checkpoint; stop if asked
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

@@ -402,7 +402,7 @@ def train(args: Args, resume: dict | None = None):
             # A step boundary: the previous env step and its learning update are complete.
             if evaluator.due(global_step) and not run.stop.requested:
                 evaluator(Policy(actor, args), writer, global_step)
-            run.boundary(global_step, global_step, counters())  # checkpoint when due; stop if asked
+            run.boundary(global_step, counters)  # checkpoint when due; stop if asked
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
                 x = core_input(

@@ -493,7 +493,7 @@ def train(args: Args, resume: dict | None = None):
             writer.add_scalar("losses/replay_logprob_error", replay_error, global_step)
             diagnostics.log_regularizer(writer, regularizer.stats, global_step)
             run.progress(global_step, diag)
-            run.boundary(update, global_step, dict(update=update, diag=diag), last=update == num_updates)
+            run.boundary(global_step, dict(update=update, diag=diag), update=update, last=update == num_updates)
         log_motif_scatter(writer, agent.actor_core.W, args.reg, global_step, "after")
     return run.dir
 

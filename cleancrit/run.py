@@ -13,7 +13,7 @@ what was trained on disk. A script's ``train()`` reads::
     with run.guard(lambda: global_step, close=(envs.close,)):
         for update in ...:                         # rollout, update, log
             run.log_episodes(infos, global_step)
-            run.boundary(update, global_step, dict(update=update))  # checkpoint, stop
+            run.boundary(global_step, dict(update=update), update=update)  # checkpoint, stop
 
 One checkpoint layout and one model.pt layout serve all five algorithms (cleancrit/checkpoint.py).
 ``guard`` installs the SIGTERM/SIGINT handlers (the first signal sets ``run.stop.requested``
@@ -105,8 +105,9 @@ class Run:
         generators. On resume they are loaded from the checkpoint here: call it before the
         envs' first reset, which normalises with the restored statistics."""
         tensors, generators = tensors or {}, generators or {}
-        self.kept = dict(envs=envs, models=models, optimizers=optimizers, replay=replay, tensors=tensors)
-        self.kept["generators"] = generators
+        self.kept = dict(
+            envs=envs, models=models, optimizers=optimizers, replay=replay, tensors=tensors, generators=generators
+        )
         if not self.resume:
             return
         saved = self.resume
@@ -213,14 +214,17 @@ class Run:
             return {}
         return {"learn_start": None if self._learning is None else self._learning[1]}
 
-    def boundary(self, at: int, global_step: int, counters: dict, last: bool = False) -> None:
-        """The loop's boundary after update ``at`` (at step ``at`` for the off-policy loops):
-        checkpoint with the loop's ``counters`` when --checkpoint-every says so, on a stop
-        request and at the ``last``; then, on a stop request, say how to resume and exit."""
+    def boundary(self, global_step: int, counters, update: int | None = None, last: bool = False) -> None:
+        """The loop's boundary at ``global_step`` (PPO, VPG: after ``update``): checkpoint when
+        --checkpoint-every says so (counted in updates or in steps), on a stop request and at
+        the ``last``, with the loop's ``counters`` (a dict, or a function that makes it, called
+        only when a checkpoint is written); then, on a stop request, say how to resume and exit."""
         every = self.args.checkpoint_every
-        due = bool(every) and (at % every == 0 if self.stop.unit == "update" else at >= self._next_checkpoint)
+        due = bool(every) and (
+            update % every == 0 if self.stop.unit == "update" else global_step >= self._next_checkpoint
+        )
         if last or due or self.stop.requested:
-            self.checkpoint(global_step, **counters)
+            self.checkpoint(global_step, **(counters() if callable(counters) else counters))
         if self.stop.requested and not last:
             self.stop_now(global_step)
 

@@ -27,6 +27,8 @@ mkdir -p "$RUNS"
 FULL=${ENVS:-"HalfCheetah-v5 Hopper-v5 Walker2d-v5 Ant-v5 InvertedDoublePendulum-v5"}  # ENVS="..." for a subset
 MASKED="cleancrit/HalfCheetah-P-v5 cleancrit/Hopper-P-v5 cleancrit/Walker2d-P-v5 cleancrit/HalfCheetah-V-v5"
 
+seed_list() { python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS"; }
+
 sweep() {  # sweep SUFFIX ENVS... [-- flags]
   local suffix=$1; shift
   python -m cleancrit.sweep --algos ppo --variants vanilla --seeds "$SEEDS" --total-timesteps "$STEPS" \
@@ -37,7 +39,7 @@ case ${1:-} in
   full) sweep _baseline $FULL ;;
   variant) suffix=$3; shift 3; sweep "_baseline$suffix" $FULL -- "$@" ;;
   pairs) suffix=$3; shift 3  # each seed's reference and recurrent run side by side: comparable wall times
-    for seed in $(python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS"); do
+    for seed in $(seed_list); do
       SEEDS=$seed WORKERS=1 sweep "_baseline$suffix" $FULL -- "$@" &
       bash "$0" reference "$seed" &
       wait
@@ -45,9 +47,9 @@ case ${1:-} in
   masked) sweep _baseline $MASKED
           sweep _baseline_nomem $MASKED -- --no-memory ;;
   reference)
-    seeds=$(python -c "import sys; from cleancrit.sweep import parse_seeds; print(*parse_seeds(sys.argv[1]))" "$SEEDS")
+    seeds=$(seed_list)
     for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d '"$RUNS"'/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
       OMP_NUM_THREADS=1 python benchmarks/learning/ppo_mlp_reference.py --env-id "$0" --seed "$1" --total-timesteps '"$STEPS"' --runs-dir '"$RUNS"' \
       > "'"$RUNS"'/reference_${0//\//-}_$1.log" 2>&1' ;;
-  *) echo "usage: $0 full|reference|masked [SEEDS] | variant SEEDS SUFFIX FLAGS..." >&2; exit 2 ;;
+  *) echo "usage: $0 full|reference|masked [SEEDS] | variant|pairs SEEDS SUFFIX FLAGS..." >&2; exit 2 ;;
 esac
