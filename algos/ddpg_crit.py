@@ -35,7 +35,7 @@ import tyro
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.envs import training_envs
+from cleancrit.envs import reached_obs, training_envs
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
 from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, unroll
@@ -316,18 +316,11 @@ def train(args: Args, resume: dict | None = None):
     qf1 = Critic(in_dim, act_dim, args).to(device)
     actor_target, qf1_target = (copy.deepcopy(m).requires_grad_(False) for m in (actor, qf1))
     q_optimizer = torch.optim.Adam(qf1.parameters(), lr=args.learning_rate, foreach=True)
-    actor_optimizer = torch.optim.Adam(
-        [p for p in actor.parameters() if p.requires_grad], lr=args.learning_rate, foreach=True
-    )
-    stored_states = args.actor_state == "stored"
-    rb = SequenceReplayBuffer(
-        args.buffer_size,
-        args.num_envs,
-        obs_shape,
-        act_dim,
-        seed=args.seed,
-        state_size=args.hidden_size if stored_states else 0,
-    )
+    actor_params = [p for p in actor.parameters() if p.requires_grad]
+    actor_optimizer = torch.optim.Adam(actor_params, lr=args.learning_rate, foreach=True)
+    E = args.num_envs
+    state_size = args.hidden_size if args.actor_state == "stored" else 0  # the actor's state kept per step
+    rb = SequenceReplayBuffer(args.buffer_size, E, obs_shape, act_dim, seed=args.seed, state_size=state_size)
     window = args.burn_in + args.seq_len
     nets = dict(actor=actor, qf1=qf1, actor_target=actor_target, qf1_target=qf1_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer)
@@ -341,7 +334,6 @@ def train(args: Args, resume: dict | None = None):
     )
 
     # counters (restored on resume)
-    E = args.num_envs
     global_step = run.start_step
     num_updates, next_log, next_diag, diag, regularizer.stats = run.counters(
         num_updates=0, next_log=args.log_every, next_diag=0, diag={}, reg_stats=None
@@ -373,13 +365,10 @@ def train(args: Args, resume: dict | None = None):
             run.boundary(global_step, counters)  # checkpoint when due; stop if asked
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
-                x = core_input(
-                    torch.as_tensor(obs, dtype=torch.float32, device=device),
-                    torch.as_tensor(prev_action, device=device),
-                    args,
-                )
+                obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+                x = core_input(obs_t, torch.as_tensor(prev_action, device=device), args)
                 reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
-                entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
+                entering = (h * ~reset[:, None]).cpu().numpy() if state_size else None  # this step's start state
                 core_out = actor.core(x[None], h, reset[None])
                 s, h = core_out.states, core_out.last
                 check_finite(global_step, {"the observation": obs, "the actor's recurrent state": h})
@@ -391,9 +380,7 @@ def train(args: Args, resume: dict | None = None):
             next_obs, reward, term, trunc, infos = envs.step(action)
             global_step += E
             ended = term | trunc
-            real_next_obs = next_obs.copy()  # SAME_STEP autoreset: a done's next_obs is the reset one
-            for i in np.flatnonzero(ended):
-                real_next_obs[i] = infos["final_obs"][i]
+            real_next_obs = reached_obs(next_obs, infos, ended)
             check_finite(global_step, {"the reward": reward, "the observation": real_next_obs})  # not into the replay
             rb.add(obs, prev_action, action, reward, real_next_obs, term, start, actor_state=entering)
             run.log_episodes(infos, global_step)

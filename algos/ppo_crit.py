@@ -326,6 +326,26 @@ class Agent(nn.Module):
     def value(self, critic_states):
         return self.critic_head(critic_states).squeeze(-1)
 
+    @torch.no_grad()
+    def value_of(self, obs, h_c, starts=None):
+        """The value of one step's observations [E, *obs_shape] from the critic's states h_c."""
+        s_c, _ = self.critic_features(self.encoder(obs[None]), h_c, None if starts is None else starts[None])
+        return self.value(s_c[0])
+
+
+@torch.no_grad()
+def compute_gae(rewards, values, ends, next_value, gamma: float, gae_lambda: float):
+    """Generalised advantage estimates and returns [T, E]; ends[t] = 1 where step t ended an
+    episode, next_value the value of the observation after the rollout."""
+    advantages = torch.zeros_like(rewards)
+    lastgaelam = 0
+    for t in reversed(range(len(rewards))):
+        nextvalues = next_value if t == len(rewards) - 1 else values[t + 1]
+        nonterminal = 1.0 - ends[t]
+        delta = rewards[t] + gamma * nextvalues * nonterminal - values[t]
+        advantages[t] = lastgaelam = delta + gamma * gae_lambda * nonterminal * lastgaelam
+    return advantages, advantages + values
+
 
 @torch.no_grad()
 def rollout_preact(agent, obs, h_prev, starts):
@@ -452,12 +472,10 @@ def train(args: Args, resume: dict | None = None):
                 idx = np.flatnonzero(trunc & ~term)  # time-limit ends (not true terminations)
                 if len(idx):  # bootstrap them from the true last observation
                     final = torch.tensor(
-                        np.stack([np.asarray(infos["final_obs"][i], dtype=np.float32) for i in idx]), device=device
+                        np.stack([infos["final_obs"][i] for i in idx]), dtype=torch.float32, device=device
                     )
-                    with torch.no_grad():
-                        h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
-                        s_final, _ = agent.critic_features(agent.encoder(final[None]), h_final)
-                        reward[idx] += args.gamma * agent.value(s_final[0])
+                    h_final = h_c[idx] if args.memory else torch.zeros_like(h_c[idx])
+                    reward[idx] += args.gamma * agent.value_of(final, h_final)
                 rewards[step] = reward
                 ends[step] = torch.tensor(np.logical_or(term, trunc), device=device, dtype=torch.float32)
                 next_obs = torch.tensor(obs_np, device=device, dtype=torch.float32)
@@ -467,17 +485,8 @@ def train(args: Args, resume: dict | None = None):
                 run.log_episodes(infos, global_step)
 
             # GAE (truncations were already bootstrapped into the reward above)
-            with torch.no_grad():
-                s_c, _ = agent.critic_features(agent.encoder(next_obs[None]), h_c, next_start[None])
-                next_value = agent.value(s_c[0])
-                advantages = torch.zeros_like(rewards)
-                lastgaelam = 0
-                for t in reversed(range(T)):
-                    nextvalues = next_value if t == T - 1 else values[t + 1]
-                    nonterminal = 1.0 - ends[t]
-                    delta = rewards[t] + args.gamma * nextvalues * nonterminal - values[t]
-                    advantages[t] = lastgaelam = delta + args.gamma * args.gae_lambda * nonterminal * lastgaelam
-                returns = advantages + values
+            next_value = agent.value_of(next_obs, h_c, next_start)
+            advantages, returns = compute_gae(rewards, values, ends, next_value, args.gamma, args.gae_lambda)
 
             if update == 1 or update % args.diag_every == 0 or update == num_updates:
                 diag = log_diagnostics(writer, agent, args, global_step, (obs_buf, h_actor_buf, starts))

@@ -37,7 +37,7 @@ import tyro
 
 import crit_core
 from cleancrit import cli, diagnostics
-from cleancrit.envs import training_envs
+from cleancrit.envs import reached_obs, training_envs
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
 from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, step_from, unroll
@@ -340,21 +340,14 @@ def train(args: Args, resume: dict | None = None):
     qf1, qf2 = Critic(in_dim, act_dim, args).to(device), Critic(in_dim, act_dim, args).to(device)
     qf1_target, qf2_target = (copy.deepcopy(m).requires_grad_(False) for m in (qf1, qf2))
     q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr, foreach=True)
-    actor_optimizer = torch.optim.Adam(
-        [p for p in actor.parameters() if p.requires_grad], lr=args.policy_lr, foreach=True
-    )
+    actor_params = [p for p in actor.parameters() if p.requires_grad]
+    actor_optimizer = torch.optim.Adam(actor_params, lr=args.policy_lr, foreach=True)
     target_entropy = -float(act_dim)
     log_alpha = torch.tensor(math.log(args.alpha), device=device, requires_grad=args.autotune)
     alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
-    stored_states = args.actor_state == "stored"
-    rb = SequenceReplayBuffer(
-        args.buffer_size,
-        args.num_envs,
-        obs_shape,
-        act_dim,
-        seed=args.seed,
-        state_size=args.hidden_size if stored_states else 0,
-    )
+    E = args.num_envs
+    state_size = args.hidden_size if args.actor_state == "stored" else 0  # the actor's state kept per step
+    rb = SequenceReplayBuffer(args.buffer_size, E, obs_shape, act_dim, seed=args.seed, state_size=state_size)
     window = args.burn_in + args.seq_len
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
@@ -373,7 +366,6 @@ def train(args: Args, resume: dict | None = None):
     )
 
     # counters (restored on resume)
-    E = args.num_envs
     global_step = run.start_step
     num_updates, next_log, next_diag, diag, regularizer.stats = run.counters(
         num_updates=0, next_log=args.log_every, next_diag=0, diag={}, reg_stats=None
@@ -405,13 +397,10 @@ def train(args: Args, resume: dict | None = None):
             run.boundary(global_step, counters)  # checkpoint when due; stop if asked
             # Act: the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
-                x = core_input(
-                    torch.as_tensor(obs, dtype=torch.float32, device=device),
-                    torch.as_tensor(prev_action, device=device),
-                    args,
-                )
+                obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
+                x = core_input(obs_t, torch.as_tensor(prev_action, device=device), args)
                 reset = torch.as_tensor(start if args.memory else np.ones(E, dtype=bool), device=device)
-                entering = (h * ~reset[:, None]).cpu().numpy() if stored_states else None  # this step's start state
+                entering = (h * ~reset[:, None]).cpu().numpy() if state_size else None  # this step's start state
                 core_out = actor.core(x[None], h, reset[None])
                 s, h = core_out.states, core_out.last
                 check_finite(global_step, {"the observation": obs, "the actor's recurrent state": h})
@@ -421,9 +410,7 @@ def train(args: Args, resume: dict | None = None):
             next_obs, reward, term, trunc, infos = envs.step(action)
             global_step += E
             ended = term | trunc
-            real_next_obs = next_obs.copy()  # SAME_STEP autoreset: a done's next_obs is the reset one
-            for i in np.flatnonzero(ended):
-                real_next_obs[i] = infos["final_obs"][i]
+            real_next_obs = reached_obs(next_obs, infos, ended)
             check_finite(global_step, {"the reward": reward, "the observation": real_next_obs})  # not into the replay
             rb.add(obs, prev_action, action, reward, real_next_obs, term, start, actor_state=entering)
             run.log_episodes(infos, global_step)
@@ -451,12 +438,9 @@ def train(args: Args, resume: dict | None = None):
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
                 next_action, next_log_prob = actor(step_from(actor.core, s_a_now, x_next, args.memory))
-                q_next = torch.min(
-                    *(
-                        qf(next_states(qf.core, x, starts, x_next, args.memory), next_action)
-                        for qf in (qf1_target, qf2_target)
-                    )
-                )
+                s_next1 = next_states(qf1_target.core, x, starts, x_next, args.memory)
+                s_next2 = next_states(qf2_target.core, x, starts, x_next, args.memory)
+                q_next = torch.min(qf1_target(s_next1, next_action), qf2_target(s_next2, next_action))
                 target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * (q_next - alpha * next_log_prob)
             s_q1, s_q2 = unroll(qf1.core, x, starts, args.memory), unroll(qf2.core, x, starts, args.memory)
             q1, q2 = qf1(s_q1, b["action"]), qf2(s_q2, b["action"])

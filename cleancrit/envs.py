@@ -187,6 +187,15 @@ def training_envs(args, run_dir: str, normalize: bool = True, continuous: str | 
     return envs
 
 
+def reached_obs(next_obs: np.ndarray, infos: dict, ended: np.ndarray) -> np.ndarray:
+    """The observation each env's step reached: where the step ended an episode, the episode's
+    own last one (with SAME_STEP autoreset, next_obs holds the next episode's first)."""
+    reached = next_obs.copy()
+    for i in np.flatnonzero(ended):
+        reached[i] = infos["final_obs"][i]
+    return reached
+
+
 def clip_actions(envs):
     """Actions clipped to the env's bounds, its action spaces unbounded: Gymnasium's vector
     ClipAction, as one np.clip over the batch (its own clips each env's action in turn)."""

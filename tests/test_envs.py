@@ -1,9 +1,10 @@
 """Env plumbing: SAME_STEP autoreset with normalisation that also covers final_obs."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from cleancrit.envs import make_vector_env, obs_normalizer
+from cleancrit.envs import make_vector_env, obs_normalizer, reached_obs
 
 
 def test_final_obs_normalised_like_obs_and_next_obs_is_reset():
@@ -26,6 +27,28 @@ def test_final_obs_normalised_like_obs_and_next_obs_is_reset():
             # SAME_STEP: the returned observation already belongs to the next episode
             assert not np.allclose(rinfo["final_obs"][i], raw[i])
     assert seen_done
+
+
+def test_reached_obs_is_where_each_step_went():
+    """Against a single env stepped alone with env 0's actions (the oracle): reached_obs gives
+    the observation its step led to, the episode's last one at a done."""
+    envs = make_vector_env("CartPole-v1", 2, seed=0, normalize=False)
+    single = gym.make("CartPole-v1")
+    envs.reset(seed=0)
+    single.reset(seed=0)  # env 0 of the vector is seeded with seed + 0
+    rng = np.random.default_rng(1)
+    dones = 0
+    for _ in range(300):
+        a = rng.integers(0, 2, size=2)
+        next_obs, _, term, trunc, infos = envs.step(a)
+        expected, _, s_term, s_trunc, _ = single.step(int(a[0]))
+        reached = reached_obs(next_obs, infos, term | trunc)
+        np.testing.assert_array_equal(reached[0], expected)
+        np.testing.assert_array_equal(reached[1], infos["final_obs"][1] if term[1] or trunc[1] else next_obs[1])
+        if s_term or s_trunc:
+            dones += 1
+            single.reset()
+    assert dones >= 3
 
 
 def test_unknown_env_id():
