@@ -18,8 +18,11 @@
 # the regularizer alone by plain gradient descent with step size S, so the dose is linear in S);
 # lyapunov[T] (the global mode, --crit-mode lyapunov, target T, default 0).
 # Every run keeps the critic the study's first seeds ran with, a 512-unit tanh RNN (PPO's default
-# is a 128-unit mlp critic since): pass --critic-cell / --critic-hidden-size after the seeds to
-# override.
+# is a 128-unit mlp critic since), unless CRITIC says otherwise: CRITIC="" runs PPO's defaults.
+# The dose at PPO's defaults (W at 0.1x the rate, the mlp critic), 100k steps, against the
+# vanilla seeds 1-5 of results/ppo_learning.md's _wlr01check:
+#   printf '%s\n' d0.003 d0.01 d0.03 | CRITIC="" STEPS=100000 EXP_TAG=_defaults \
+#       xargs -P 2 -I G bash benchmarks/learning/dose_response.sh G 1-5
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 STEPS=${STEPS:-150000}
@@ -32,7 +35,7 @@ sweep() {  # sweep SEEDS VARIANT SUFFIX [flags to every run...]
   local seeds=$1 variant=$2 suffix=$3; shift 3
   python -m cleancrit.sweep --algos ppo --env-ids "$ENV_ID" --variants "$variant" \
     --seeds "$seeds" --total-timesteps "$STEPS" --workers 1 --threads-per-run 1 --runs-dir "$RUNS_DIR" \
-    --exp-suffix "_dr${suffix:+_$suffix}${EXP_TAG:-}" -- --critic-cell tanh --critic-hidden-size 512 "$@"
+    --exp-suffix "_dr${suffix:+_$suffix}${EXP_TAG:-}" -- ${CRITIC---critic-cell tanh --critic-hidden-size 512} "$@"
 }
 
 group() {  # group NAME SEEDS [extra flags]
