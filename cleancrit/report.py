@@ -112,8 +112,8 @@ class Args:
     """folder of run directories (searched recursively for TensorBoard event files)"""
     out: str = "report"
     """output folder for report.md, report.json and the PNG figures"""
-    include: str = "*"
-    """glob on run directory names, e.g. 'InvertedPendulum-v5__ppo_*'"""
+    include: tuple[str, ...] = ("*",)
+    """globs on run directory names (a run matching any is read), e.g. 'InvertedPendulum-v5__ppo_*'"""
     window: int = 20
     """episodes averaged in 'return at step s'"""
     return_tag: str = RETURN_TAG
@@ -282,19 +282,27 @@ def load_run(path: str) -> Run | None:
     )
 
 
-def find_runs(runs_dir: str, include: str = "*") -> list[str]:
+def find_runs(runs_dir: str, include: str | tuple[str, ...] = "*") -> list[str]:
+    """The run directories under runs_dir (those holding event files) whose name matches a glob
+    of include."""
     if not os.path.isdir(runs_dir):
         raise ReportError(f"runs folder {runs_dir!r} does not exist")
+    globs = (include,) if isinstance(include, str) else tuple(include)
     paths = []
     for root, _, files in os.walk(runs_dir):
-        if any("tfevents" in f for f in files) and fnmatch.fnmatch(os.path.basename(root), include):
+        name = os.path.basename(root)
+        if any("tfevents" in f for f in files) and any(fnmatch.fnmatch(name, g) for g in globs):
             paths.append(root)
     if not paths:
         raise ReportError(
-            f"no run directories with TensorBoard event files under {runs_dir!r}"
-            + ("" if include == "*" else f" matching {include!r}")
+            f"no run directories with TensorBoard event files under {runs_dir!r}" + matching(globs, "{!r}")
         )
     return sorted(paths)
+
+
+def matching(globs: tuple[str, ...], quote: str) -> str:
+    """' matching G1 or G2' for a report's sentences; nothing when every run was read."""
+    return "" if globs == ("*",) else " matching " + " or ".join(quote.format(g) for g in globs)
 
 
 def group_runs(runs: list[Run], notes: list[str]) -> list[Group]:
@@ -1047,7 +1055,7 @@ def write_report(groups: list[Group], args: Args, notes: list[str], skipped: lis
         "# cleancrit report",
         "",
         f"{sum(len(g.runs) for g in groups)} runs in {len(groups)} groups from `{args.runs_dir}`"
-        + ("" if args.include == "*" else f" matching `{args.include}`")
+        + matching(tuple(args.include), "`{}`")
         + ".",
         "",
         "## Definitions",

@@ -211,6 +211,14 @@ def test_bad_input_is_one_line(tmp_path, capsys):
     assert "no run directories" in capsys.readouterr().err
 
 
+def test_include_reads_the_runs_any_glob_matches(known_runs, capsys):
+    found = report.find_runs(known_runs, ("*__ppo_vanilla__1__*", "*criticality__2__*"))
+    assert [os.path.basename(p) for p in found] == ["Env-v0__ppo_motif+criticality__2__1", "Env-v0__ppo_vanilla__1__1"]
+    assert len(report.find_runs(known_runs, "*")) == 4
+    assert report.main(report.Args(runs_dir=known_runs, include=("Other-*", "*__sac_*"))) == 2
+    assert "matching 'Other-*' or '*__sac_*'" in capsys.readouterr().err
+
+
 def test_dose_response_table_and_baseline(tmp_path):
     """Two vanilla groups (the report must be told which is the baseline), a dose series with
     the shared Adam at doses 0.1 and 1, one with sgd, and an unequal-lambda group: the table's
