@@ -422,12 +422,12 @@ def train(args: Args, resume: dict | None = None):
     optimizers = {"agent": optimizer} | ({"reg": regularizer.optimizer} if regularizer.optimizer else {})
     run.keep(envs, models={"agent": agent}, optimizers=optimizers)  # (loaded here on resume)
 
-    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at
+    # TRY NOT TO MODIFY: counters (restored on resume); a resumed run reseeds its envs from the step it resumes at
     global_step = run.start_step
     last_update, minibatch_count, diag = run.counters(update=0, minibatch_count=0, diag=None)
     writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {last_update}")
 
-    # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
+    # ALGO LOGIC: rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
     E, T, N = args.num_envs, args.num_steps, args.hidden_size
     obs_buf = torch.zeros((T, E) + obs_shape, device=device)
@@ -484,14 +484,14 @@ def train(args: Args, resume: dict | None = None):
                 next_start = ends[step] if args.memory else torch.ones(E, device=device)
                 run.log_episodes(infos, global_step)
 
-            # GAE (truncations were already bootstrapped into the reward above)
+            # ALGO LOGIC: GAE (truncations were already bootstrapped into the reward above)
             next_value = agent.value_of(next_obs, h_c, next_start)
             advantages, returns = compute_gae(rewards, values, ends, next_value, args.gamma, args.gae_lambda)
 
             if update == 1 or update % args.diag_every == 0 or update == num_updates:
                 diag = log_diagnostics(writer, agent, args, global_step, (obs_buf, h_actor_buf, starts))
 
-            # Chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
+            # ALGO LOGIC: chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
             L = args.seq_len
 
             def chunk(x):

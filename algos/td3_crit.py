@@ -335,7 +335,7 @@ def train(args: Args, resume: dict | None = None):
         envs, nets, optimizers, replay=rb, generators={"warmup": warmup_rng}
     )
 
-    # counters (restored on resume)
+    # TRY NOT TO MODIFY: counters (restored on resume)
     global_step = run.start_step
     num_updates, next_log, next_diag, diag, regularizer.stats = run.counters(
         num_updates=0, next_log=args.log_every, next_diag=0, diag={}, reg_stats=None
@@ -361,11 +361,11 @@ def train(args: Args, resume: dict | None = None):
     evaluator = TrainingEvaluator(args, resumed_at=global_step if resume else None)
     with run.guard(lambda: global_step, close=(envs.close, evaluator.close)):
         while global_step < args.total_timesteps:
-            # A step boundary: the previous env step and its learning update are complete.
+            # TRY NOT TO MODIFY: a step boundary; the previous env step and its learning update are complete.
             if evaluator.due(global_step) and not run.stop.requested:
                 evaluator(Policy(actor, args), writer, global_step)
             run.boundary(global_step, counters)  # checkpoint when due; stop if asked
-            # Act: the actor's state runs along the episode even during the random warm-up.
+            # ALGO LOGIC: act; the actor's state runs along the episode even during the random warm-up.
             with torch.no_grad():
                 obs_t = torch.as_tensor(obs, dtype=torch.float32, device=device)
                 x = core_input(obs_t, torch.as_tensor(prev_action, device=device), args)
@@ -391,7 +391,7 @@ def train(args: Args, resume: dict | None = None):
 
             if global_step < args.learning_starts or (global_step // E) % args.train_every or not rb.sampleable(window):
                 continue
-            # Learn from a batch of windows [window, batch, ...].
+            # ALGO LOGIC: learn from a batch of windows [window, batch, ...].
             run.learning(global_step)  # (charts/SPS_learning counts from the first update)
             b = rb.sample(args.batch_size, window, device)
             starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)

@@ -361,13 +361,13 @@ def train(args: Args, resume: dict | None = None):
         optimizers["reg"] = regularizer.optimizer
     run.keep(envs, models={"agent": agent}, optimizers=optimizers)  # (loaded here on resume)
 
-    # counters (restored on resume); a resumed run reseeds its envs from the step it resumes at,
+    # TRY NOT TO MODIFY: counters (restored on resume); a resumed run reseeds its envs from the step it resumes at,
     # and its episodes restart: zero hidden states, every env at an episode start
     global_step = run.start_step
     last_update, diag = run.counters(update=0, diag=None)
     writer = run.open(f"{num_updates} updates of {batch_size} steps", f"update {last_update}")
 
-    # Rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
+    # ALGO LOGIC: rollout storage. starts[t] marks an episode beginning at step t: the state is zeroed
     # before it. h_actor[t], h_critic[t] are the states *before* step t (for BPTT chunks).
     E, T, N = args.num_envs, args.num_steps, args.hidden_size
     obs_buf = torch.zeros((T, E) + obs_shape, device=device)
@@ -423,14 +423,14 @@ def train(args: Args, resume: dict | None = None):
                 next_start = ends[step] if args.memory else torch.ones(E, device=device)
                 run.log_episodes(infos, global_step)
 
-            # GAE (truncations were already bootstrapped into the reward above)
+            # ALGO LOGIC: GAE (truncations were already bootstrapped into the reward above)
             next_value = agent.value_of(next_obs, h_c, next_start)
             advantages, returns = compute_gae(rewards, values, ends, next_value, args.gamma, args.gae_lambda)
 
             if update == 1 or update % args.diag_every == 0 or update == num_updates:
                 diag = log_diagnostics(writer, agent, args, global_step, (obs_buf, h_actor_buf, starts))
 
-            # Chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
+            # ALGO LOGIC: chunk the rollout into sequences [L, num_seqs] for truncated BPTT.
             L = args.seq_len
 
             def chunk(x):
@@ -448,7 +448,7 @@ def train(args: Args, resume: dict | None = None):
                 )
                 b_va0 = v0.reshape(-1, *v0.shape[2:])
 
-            # Policy: one gradient step of -E[log pi(a|history) * A] on the whole rollout.
+            # ALGO LOGIC: the policy, one gradient step of -E[log pi(a|history) * A] on the whole rollout.
             x = agent.encoder(b_obs)
             actor_out = agent.features(agent.actor_core, x, b_ha0, b_starts, with_trace=regularizer.lyapunov)
             s_a, trace_a = actor_out[0], actor_out[2] if regularizer.lyapunov else None  # trace: --crit-mode lyapunov
@@ -474,7 +474,7 @@ def train(args: Args, resume: dict | None = None):
                 s_new = agent.features(agent.actor_core, agent.encoder(b_obs), b_ha0, b_starts)[0]
                 approx_kl = (newlogprob - agent.log_prob(agent.dist(s_new), b_actions)).mean()
 
-            # Value baseline: regression on the returns, vf_epochs x num_minibatches steps.
+            # ALGO LOGIC: the value baseline, regression on the returns, vf_epochs x num_minibatches steps.
             num_seqs = b_obs.shape[1]
             mb_seqs = num_seqs // args.num_minibatches
             x = x.detach()  # the value loss does not train the (policy's) image encoder
