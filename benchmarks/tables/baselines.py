@@ -2,13 +2,19 @@
 numbers, with the anchor's statistic (each seed's mean of its last 100 training episodes, then
 mean +- std over seeds).
 
-    python benchmarks/tables/baselines.py [--runs-dir runs] [--record]
+    python benchmarks/tables/baselines.py [--runs-dir runs] [--record] [--plot baselines.png]
 
 Groups are (env, exp name): the sweep's ppo_vanilla_baseline and ppo_vanilla_baseline_nomem,
 and benchmarks/learning/ppo_mlp_reference.py's ppo_mlp_reference. Per seed: the last-100 mean, the
 mean-20 at 50k, 150k, 500k and 1M steps (cleancrit.report's return at a step) and the training
 seconds. ``--record`` appends the finished seeds that the CSV lacks to
 benchmarks/recorded_baselines.csv, whose rows stand in for run directories no longer on disk.
+
+The aggregate: each seed's last-100 mean normalised per task as (x - random) / (reference -
+random), where reference is the feed-forward reference's mean over its seeds and random the mean
+return of a uniformly random policy (20 episodes, measured here); the IQM over every (task, seed)
+with a 95% stratified-bootstrap interval (cleancrit.report's). ``--plot`` draws each task's
+learning curves (the mean over seeds and its 95% t-band) from the runs on disk.
 """
 
 import csv
@@ -17,10 +23,12 @@ import math
 import os
 import sys
 
+import gymnasium as gym
 import numpy as np
 import tyro
 
 from cleancrit import report
+from cleancrit.envs import check_env_id
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from seed_intervals import cpu_name  # noqa: E402
@@ -43,6 +51,10 @@ class Args:
     """per-seed figures of earlier runs (empty string: runs/ only)"""
     record: bool = False
     """append the finished runs on disk that the CSV lacks to it"""
+    plot: str | None = None
+    """write each task's learning curves to this PNG"""
+    random_episodes: int = 20
+    """episodes of a uniformly random policy per task, for the normalised scores"""
 
 
 def seed_row(run: report.Run) -> dict:
@@ -76,12 +88,68 @@ def mean_std(values) -> str:
     return f"{v.mean():.0f}" + (f" +- {v.std(ddof=1):.0f}" if len(v) > 1 else "") + f" (n={len(v)})"
 
 
+def random_return(env_id: str, episodes: int, seed: int = 0) -> float:
+    """The mean return of uniformly random actions over ``episodes`` episodes."""
+    check_env_id(env_id)
+    env = gym.make(env_id)
+    env.action_space.seed(seed)
+    total = 0.0
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        done = False
+        while not done:
+            _, reward, term, trunc, _ = env.step(env.action_space.sample())
+            total, done = total + float(reward), term or trunc
+    env.close()
+    return total / episodes
+
+
+def aggregate(rows: dict, episodes: int, reps: int = 2000) -> list[str]:
+    """The normalised-score table: per group, the IQM over (task, seed) with its interval."""
+    by = lambda env, group: [r["last100"] for (e, g, _), r in rows.items() if e == env and g == group]  # noqa: E731
+    tasks = sorted({e for (e, g, _) in rows if g == "ppo_mlp_reference"})
+    lines = ["| task | random | reference | group | normalised last-100, per seed |", "|---|---|---|---|---|"]
+    per_group: dict[str, list[np.ndarray]] = {}
+    for env in tasks:
+        lo, hi = random_return(env, episodes), float(np.nanmean(by(env, "ppo_mlp_reference")))
+        for group in sorted({g for (e, g, _) in rows if e == env and g != "ppo_mlp_reference"}):
+            scores = (np.array(by(env, group)) - lo) / (hi - lo)
+            per_group.setdefault(group, []).append(scores[np.isfinite(scores)])
+            lines.append(f"| {env} | {lo:.0f} | {hi:.0f} | {group} | " + " / ".join(f"{x:.2f}" for x in scores) + " |")
+    lines += ["", "| group | tasks | runs | IQM of normalised last-100 [95% CI] |", "|---|---|---|---|"]
+    for group, scores in sorted(per_group.items()):
+        scores = [s for s in scores if len(s)]
+        ci = report.stratified_bootstrap(scores, reps, seed=0)["IQM"]
+        lines.append(
+            f"| {group} | {len(scores)} | {sum(map(len, scores))} | "
+            f"{ci['estimate']:.2f} [{ci['low']:.2f}, {ci['high']:.2f}] |"
+        )
+    return lines
+
+
+def plot(runs: list[report.Run], path: str) -> None:
+    """Each task's learning curves, every study group in one panel."""
+    notes: list[str] = []
+    groups = report.group_runs(runs, notes)
+    envs = sorted({g.env_id for g in groups})
+    fig, axes = report.panel_grid(len(envs))
+    settings = report.Args(runs_dir="")
+    for ax, env in zip(axes, envs):
+        report.plot_curves(ax, [g for g in groups if g.env_id == env], report.RETURN_TAG, settings)
+        ax.set(title=env, ylabel="episodic return (mean of last 20)")
+    fig.tight_layout()
+    fig.savefig(path)
+    report.plt.close(fig)
+    print(f"wrote {path}")
+
+
 def main(args: Args) -> int:
     try:
         paths = report.find_runs(args.runs_dir, "*__ppo_*")
     except report.ReportError:
         paths = []
-    runs = [r for r in map(report.load_run, paths) if r is not None and r.finished and in_study(r.exp_name)]
+    loaded = [r for r in map(report.load_run, paths) if r is not None and in_study(r.exp_name)]
+    runs = [r for r in loaded if r.finished]
     on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
     recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
     rows = recorded | on_disk  # a run on disk replaces its recorded row
@@ -112,6 +180,10 @@ def main(args: Args) -> int:
             cells.append(mean_std([r["train_s"] for r in seeds]))
             cleanrl = f"{anchor[0]} +- {anchor[1]}" if anchor and group in GROUPS[::2] else ""
             print(f"| {env} | {group} | {len(seeds)} | " + " | ".join(cells) + f" | {cleanrl} |")
+    print()
+    print("\n".join(aggregate(rows, args.random_episodes)))
+    if args.plot:
+        plot(loaded, args.plot)
     return 0
 
 
