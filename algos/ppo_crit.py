@@ -79,6 +79,9 @@ class Args:
     recurrent_lr_scale: float = 0.1
     """the learning rate of the cores' recurrent weights W, as a multiple of --learning-rate
     (Adam moves each weight by about the rate per step, and W has N inputs per unit)"""
+    head_lr_scale: float = 1.0
+    """the learning rate of the actor's head (it reads the core's N units), as a multiple of
+    --learning-rate"""
     num_envs: int = 8
     """parallel environments"""
     num_steps: int = 256
@@ -172,7 +175,7 @@ PRESETS = {
 }
 
 
-ADDED_SETTINGS = {"recurrent_lr_scale": 1.0}
+ADDED_SETTINGS = {"recurrent_lr_scale": 1.0, "head_lr_scale": 1.0}
 """Settings newer than some saved runs, with the value those runs trained with."""
 
 
@@ -187,7 +190,7 @@ def validate(args: Args) -> None:
     positive = tuple(
         "total_timesteps learning_rate num_envs num_steps seq_len num_minibatches update_epochs "
         "hidden_size dt diag_every threads clip_coef max_grad_norm critic_hidden_size max_episode_steps "
-        "target_kl recurrent_lr_scale".split()
+        "target_kl recurrent_lr_scale head_lr_scale".split()
     )
     cli.check_run_args(args, positive, ("learning_rate",), unit_interval=("gamma", "gae_lambda"))
     if args.num_steps % args.seq_len:
@@ -392,14 +395,22 @@ def load_policy(checkpoint: dict, envs) -> Policy:
 
 
 def make_optimizer(agent: Agent, args: Args) -> torch.optim.Adam:
-    """Adam on the agent's trainable weights, the cores' W in a group of its own at
-    --recurrent-lr-scale times the rate (unless that is 1)."""
+    """Adam on the agent's trainable weights; the cores' W at --recurrent-lr-scale and the
+    actor head's weight at --head-lr-scale times the rate, each in a group of its own unless
+    its scale is 1."""
     params = [p for p in agent.parameters() if p.requires_grad]
-    if args.recurrent_lr_scale != 1.0:
-        recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh") and p.requires_grad]
-        others = [p for p in params if all(p is not q for q in recurrent)]
-        lr = args.learning_rate * args.recurrent_lr_scale
-        params = [{"params": others}, {"params": recurrent, "lr": lr, "lr_scale": args.recurrent_lr_scale}]
+    scaled = {  # name -> (its parameters, the scale)
+        "recurrent": ([p for n, p in agent.named_parameters() if n.endswith("weight_hh")], args.recurrent_lr_scale),
+        "head": ([agent.actor_head.weight], args.head_lr_scale),
+    }
+    groups = [
+        {"params": [p for p in ps if p.requires_grad], "lr": args.learning_rate * scale, "lr_scale": scale}
+        for ps, scale in scaled.values()
+        if scale != 1.0
+    ]
+    if groups:
+        special = [p for g in groups for p in g["params"]]
+        params = [{"params": [p for p in params if all(p is not q for q in special)]}, *groups]
     return torch.optim.Adam(params, lr=args.learning_rate, eps=1e-5, foreach=True)
 
 
