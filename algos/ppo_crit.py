@@ -399,13 +399,10 @@ def make_optimizer(agent: Agent, args: Args) -> torch.optim.Adam:
     actor head's weight at --head-lr-scale times the rate, each in a group of its own unless
     its scale is 1."""
     params = [p for p in agent.parameters() if p.requires_grad]
-    scaled = {  # name -> (its parameters, the scale)
-        "recurrent": ([p for n, p in agent.named_parameters() if n.endswith("weight_hh")], args.recurrent_lr_scale),
-        "head": ([agent.actor_head.weight], args.head_lr_scale),
-    }
+    recurrent = [p for n, p in agent.named_parameters() if n.endswith("weight_hh")]
     groups = [
         {"params": [p for p in ps if p.requires_grad], "lr": args.learning_rate * scale, "lr_scale": scale}
-        for ps, scale in scaled.values()
+        for ps, scale in ((recurrent, args.recurrent_lr_scale), ([agent.actor_head.weight], args.head_lr_scale))
         if scale != 1.0
     ]
     if groups:

@@ -106,7 +106,10 @@ def random_return(env_id: str, episodes: int, seed: int = 0) -> float:
 
 def aggregate(rows: dict, episodes: int, reps: int = 2000) -> list[str]:
     """The normalised-score table: per group, the IQM over (task, seed) with its interval."""
-    by = lambda env, group: [r["last100"] for (e, g, _), r in rows.items() if e == env and g == group]  # noqa: E731
+
+    def by(env, group):
+        return [r["last100"] for (e, g, _), r in rows.items() if e == env and g == group]
+
     tasks = sorted({e for (e, g, _) in rows if g == "ppo_mlp_reference"})
     lines = ["| task | random | reference | group | normalised last-100, per seed |", "|---|---|---|---|---|"]
     per_group: dict[str, list[np.ndarray]] = {}
