@@ -38,7 +38,7 @@ from cleancrit import cli, diagnostics
 from cleancrit.envs import reached_obs, training_envs
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
-from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, unroll
+from cleancrit.recurrent import actor_window, core_starts, next_states, trusted_steps, unroll
 from cleancrit.replay import SequenceReplayBuffer
 from cleancrit.run import Run, check_finite
 
@@ -394,25 +394,29 @@ def train(args: Args, resume: dict | None = None):
             # ALGO LOGIC: learn from a batch of windows [window, batch, ...].
             run.learning(global_step)  # (charts/SPS_learning counts from the first update)
             b = rb.sample(args.batch_size, window, device)
-            starts, mask = core_starts(b["start"]), loss_mask(b["start"], args.burn_in)
+            starts, rows = core_starts(b["start"]), trusted_steps(b["start"], args.burn_in)
             a_starts, a_h0 = actor_window(b, starts)  # the actor's window: from zero or its stored state
-            weight = mask / mask.sum()  # each trusted step's share of a loss
+            # the cores run over the whole window; the heads and losses at the trusted steps only
+            action, reward, terminated = b["action"][rows], b["reward"][rows], b["terminated"][rows]
             x, x_next = core_input(b["obs"], b["prev_action"], args), core_input(b["next_obs"], b["action"], args)
             last_window = (x, starts)
             with torch.no_grad():
-                s_next = next_states(actor_target.core, x, a_starts, x_next, args.memory, h0=a_h0)
-                noise = (torch.randn_like(b["action"]) * args.policy_noise).clamp(-args.noise_clip, args.noise_clip)
+                s_next = next_states(actor_target.core, x, a_starts, x_next, args.memory, h0=a_h0, rows=rows)
+                noise = (torch.randn_like(b["action"])[rows] * args.policy_noise).clamp(
+                    -args.noise_clip, args.noise_clip
+                )
                 next_action = (actor_target(s_next) + noise * actor.scale).clamp(
                     actor.center - actor.scale, actor.center + actor.scale
                 )
-                s_next1 = next_states(qf1_target.core, x, starts, x_next, args.memory)
-                s_next2 = next_states(qf2_target.core, x, starts, x_next, args.memory)
+                s_next1 = next_states(qf1_target.core, x, starts, x_next, args.memory, rows=rows)
+                s_next2 = next_states(qf2_target.core, x, starts, x_next, args.memory, rows=rows)
                 q_next = torch.min(qf1_target(s_next1, next_action), qf2_target(s_next2, next_action))
-                target = b["reward"] + args.gamma * (1.0 - b["terminated"]) * q_next
-            s_q1, s_q2 = unroll(qf1.core, x, starts, args.memory), unroll(qf2.core, x, starts, args.memory)
-            q1, q2 = qf1(s_q1, b["action"]), qf2(s_q2, b["action"])
-            qf1_loss = ((q1 - target) ** 2 * weight).sum()
-            qf2_loss = ((q2 - target) ** 2 * weight).sum()
+                target = reward + args.gamma * (1.0 - terminated) * q_next
+            s_q1 = unroll(qf1.core, x, starts, args.memory)[rows]
+            s_q2 = unroll(qf2.core, x, starts, args.memory)[rows]
+            q1, q2 = qf1(s_q1, action), qf2(s_q2, action)
+            qf1_loss = ((q1 - target) ** 2).mean()
+            qf2_loss = ((q2 - target) ** 2).mean()
             qf_loss = qf1_loss + qf2_loss
             check_finite(global_step, {"critic loss": qf_loss})
             q_optimizer.zero_grad()
@@ -424,8 +428,9 @@ def train(args: Args, resume: dict | None = None):
                 out = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=regularizer.lyapunov)
                 s_a, trace_a = out if regularizer.lyapunov else (out, None)  # (the trace for --crit-mode lyapunov)
                 # the critic's states from this update (detached): the actor's gradient flows
-                # through the action only, as in feed-forward TD3
-                actor_loss = -(qf1(s_q1.detach(), actor(s_a)) * weight).sum()
+                # through the action only, as in feed-forward TD3; Q's own weights need none
+                qf1.requires_grad_(False)
+                actor_loss = -qf1(s_q1.detach(), actor(s_a[rows])).mean()
                 check_finite(global_step, {"actor loss": actor_loss})
                 actor_updates = num_updates // args.policy_frequency
                 lyap_loss = regularizer.lyapunov_loss(trace_a, actor_updates, burn_in=args.burn_in)  # lyapunov mode
@@ -433,6 +438,7 @@ def train(args: Args, resume: dict | None = None):
                     actor_loss = actor_loss + lyap_loss
                 actor_optimizer.zero_grad()
                 actor_loss.backward()
+                qf1.requires_grad_(True)
                 regularizer.before_step(actor_updates)  # Algorithm 1 (see crit_core.Regularizer)
                 actor_optimizer.step()
                 regularizer.after_step(actor_updates)
@@ -446,7 +452,7 @@ def train(args: Args, resume: dict | None = None):
                 diag, diag_step = log_diagnostics(writer, actor, args, global_step, x, starts), global_step
             if global_step >= next_log and num_updates >= args.policy_frequency:
                 next_log = (global_step // args.log_every + 1) * args.log_every
-                writer.add_scalar("losses/qf1_values", (q1 * weight).sum().item(), global_step)
+                writer.add_scalar("losses/qf1_values", q1.mean().item(), global_step)
                 writer.add_scalar("losses/qf1_loss", qf1_loss.item(), global_step)
                 writer.add_scalar("losses/qf2_loss", qf2_loss.item(), global_step)
                 writer.add_scalar("losses/qf_loss", qf_loss.item() / 2.0, global_step)

@@ -3,7 +3,7 @@ which steps the losses trust, the unrolls, and the next states a TD target reads
 
 A window [T, B] comes from cleancrit.replay.SequenceReplayBuffer. Its critics' cores start from
 zero at its first step (``core_starts``); the actor's from its stored state when the buffer
-keeps one (``actor_window``); the first ``burn_in`` steps only warm the state up (``loss_mask``).
+keeps one (``actor_window``); the first ``burn_in`` steps only warm the state up (``trusted_steps``).
 Every step stores its own next observation, so a TD target's next state is one more core step
 from that step's state (``next_states``), for all the window's steps in one batched step.
 """
@@ -21,12 +21,13 @@ def core_starts(start: torch.Tensor) -> torch.Tensor:
     return starts
 
 
-def loss_mask(start: torch.Tensor, burn_in: int) -> torch.Tensor:
-    """1 where a step's recomputed state is trustworthy: after the burn-in, or built from an
-    episode's true start inside the window. ``start``: the window's true episode starts [T, B]."""
+def trusted_steps(start: torch.Tensor, burn_in: int) -> torch.Tensor:
+    """True where a step's recomputed state is trustworthy [T, B]: after the burn-in, or built
+    from an episode's true start inside the window. The losses read these steps alone, each with
+    the same weight. ``start``: the window's true episode starts [T, B]."""
     T = start.shape[0]
-    after_burn_in = (torch.arange(T, device=start.device) >= burn_in).float()[:, None]
-    return torch.maximum(after_burn_in, (start.cumsum(0) > 0).float())
+    after_burn_in = (torch.arange(T, device=start.device) >= burn_in)[:, None]
+    return after_burn_in | (start.cumsum(0) > 0)
 
 
 def unroll(
@@ -52,12 +53,12 @@ def unroll(
 
 
 def step_from(core, states: torch.Tensor, x_next: torch.Tensor, memory: bool = True) -> torch.Tensor:
-    """The state after one more step from *every* state of a window at once: position t reads
-    ``x_next[t]`` (the step's next observation, the final one on a done) from ``states[t]``.
-    This gives every TD target's next state in one batched step."""
-    T, B, N = states.shape
-    h = states.reshape(T * B, N) if memory else states.new_zeros(T * B, N)
-    return core(x_next.reshape(1, T * B, -1), h).states.reshape(T, B, N)
+    """The state after one more step from *every* given state at once: ``states[..., :]`` reads
+    ``x_next[..., :]`` (the step's next observation, the final one on a done). States [T, B, N]
+    of a window, or the rows [R, N] a loss reads: every TD target's next state in one batched step."""
+    N = states.shape[-1]
+    h = states.reshape(-1, N) if memory else states.new_zeros(states[..., 0].numel(), N)
+    return core(x_next.reshape(1, h.shape[0], -1), h).states.reshape(states.shape)
 
 
 def next_states(
@@ -67,11 +68,15 @@ def next_states(
     x_next: torch.Tensor,
     memory: bool = True,
     h0: torch.Tensor | None = None,
+    rows: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """The states a TD target reads [T, B, N]: unroll ``core`` over the window ``x`` (from
-    ``h0``, zeroed at ``starts``), then one more step from every state on its step's next
-    input ``x_next``."""
-    return step_from(core, unroll(core, x, starts, memory, h0=h0), x_next, memory)
+    """The states a TD target reads: unroll ``core`` over the window ``x`` (from ``h0``, zeroed
+    at ``starts``), then one more step from every state on its step's next input ``x_next``;
+    [T, B, N], or [R, N] at the steps the boolean ``rows`` [T, B] selects."""
+    states = unroll(core, x, starts, memory, h0=h0)
+    if rows is not None:
+        states, x_next = states[rows], x_next[rows]
+    return step_from(core, states, x_next, memory)
 
 
 def actor_window(batch: dict, starts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 import crit_core
-from cleancrit.recurrent import actor_window, core_starts, loss_mask, next_states, step_from, unroll
+from cleancrit.recurrent import actor_window, core_starts, next_states, step_from, trusted_steps, unroll
 from cleancrit.replay import SequenceReplayBuffer
 
 
@@ -48,7 +48,7 @@ def test_masks_cover_burn_in_and_exact_states():
     start = torch.zeros(6, 3)
     start[3, 1] = 1.0  # an episode begins inside window 1's burn-in
     start[0, 2] = 1.0  # window 2 begins at an episode's first step
-    m = loss_mask(start, burn_in=4)
+    m = trusted_steps(start, burn_in=4)
     assert m[:, 0].tolist() == [0, 0, 0, 0, 1, 1]
     assert m[:, 1].tolist() == [0, 0, 0, 1, 1, 1]
     assert m[:, 2].tolist() == [1, 1, 1, 1, 1, 1]
@@ -99,6 +99,23 @@ def test_next_states_are_one_step_on_from_each_window_state():
         assert torch.allclose(next_states(core, x, starts, x_next, h0=h0), torch.stack(expected), atol=1e-6)
         no_memory = next_states(core, x, starts, x_next, memory=False)
         assert torch.allclose(no_memory, cell(torch.zeros(5, 3, 8), x_next), atol=1e-6)
+
+
+def test_next_states_at_the_trusted_rows_are_the_window_rows():
+    """With ``rows`` the next states come only for the steps a loss reads, in the order boolean
+    indexing gives them: the same values as the whole window's, taken at those steps."""
+    torch.manual_seed(3)
+    core = crit_core.ResidualRNN(2, 8, self_weight=-1.0)
+    x, x_next = torch.randn(6, 4, 2), torch.randn(6, 4, 2)
+    start = torch.zeros(6, 4)
+    start[1, 2] = 1.0
+    rows = trusted_steps(start, burn_in=3)
+    starts = core_starts(start)
+    with torch.no_grad():
+        for memory in (True, False):
+            got = next_states(core, x, starts, x_next, memory, rows=rows)
+            assert got.shape == (int(rows.sum()), 8)
+            assert torch.allclose(got, next_states(core, x, starts, x_next, memory)[rows], atol=1e-6)
 
 
 def test_eviction_drops_the_rest_of_the_oldest_episode():

@@ -6,6 +6,7 @@
 #
 #   git worktree add --detach /tmp/old HEAD~3 && bash benchmarks/checks/same_results.sh /tmp/old [flags]
 #   ALGOS="ppo vpg" bash benchmarks/checks/same_results.sh /tmp/old --crit-mode lyapunov
+#   RTOL=1e-4 ALGOS=td3 bash benchmarks/checks/same_results.sh /tmp/old   # equal up to rounding only
 set -euo pipefail
 OLD=$(cd "$1" && pwd); shift
 NEW=$(cd "$(dirname "$0")/../.." && pwd)
@@ -27,7 +28,7 @@ for algo in ${ALGOS:-ppo vpg ddpg td3 sac}; do
   done
   wait
   echo -n "$algo: "
-  python "$NEW/benchmarks/checks/compare_runs.py" "$work/$algo/old/runs/*" "$work/$algo/new/runs/*" || status=1
+  python "$NEW/benchmarks/checks/compare_runs.py" "$work/$algo/old/runs/*" "$work/$algo/new/runs/*" ${RTOL:-} || status=1
 done
 rm -rf "$work"
 exit $status
