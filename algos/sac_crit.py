@@ -357,12 +357,7 @@ def train(args: Args, resume: dict | None = None):
         optimizers["reg"] = regularizer.optimizer
     warmup_rng = np.random.default_rng(args.seed)  # the random actions before learning starts
     run.keep(  # (loaded here on resume)
-        envs,
-        models=nets,
-        optimizers=optimizers,
-        replay=rb,
-        generators={"warmup": warmup_rng},
-        tensors={"log_alpha": log_alpha},
+        envs, nets, optimizers, replay=rb, generators={"warmup": warmup_rng}, tensors={"log_alpha": log_alpha}
     )
 
     # TRY NOT TO MODIFY: counters (restored on resume)
@@ -430,15 +425,14 @@ def train(args: Args, resume: dict | None = None):
             last_window = (x, starts)
             alpha = log_alpha.exp().item()
             actor_update = (num_updates + 1) % args.policy_frequency == 0
-            # One actor unroll serves both the policy loss (with gradient) and, detached, the
-            # next actions of the TD target (SAC has no target actor).
-            s_a = trace_a = None
+            # One actor unroll serves both the policy loss (with gradient) and, detached, the next
+            # actions of the TD target (SAC has no target actor); its small head runs on every step
+            # of the window, so the noise draws are the window's.
             if actor_update:  # (the trace for --crit-mode lyapunov only)
                 out = unroll(actor.core, x, a_starts, args.memory, h0=a_h0, return_trace=regularizer.lyapunov)
                 s_a, trace_a = out if regularizer.lyapunov else (out, None)
             with torch.no_grad():
                 s_a_now = s_a.detach() if actor_update else unroll(actor.core, x, a_starts, args.memory, h0=a_h0)
-                # (the actor's small head runs on every step, so its noise draws are the window's)
                 next_action, next_log_prob = (
                     t[rows] for t in actor(step_from(actor.core, s_a_now, x_next, args.memory))
                 )
@@ -446,8 +440,7 @@ def train(args: Args, resume: dict | None = None):
                 s_next2 = next_states(qf2_target.core, x, starts, x_next, args.memory, rows=rows)
                 q_next = torch.min(qf1_target(s_next1, next_action), qf2_target(s_next2, next_action))
                 target = reward + args.gamma * (1.0 - terminated) * (q_next - alpha * next_log_prob)
-            s_q1 = unroll(qf1.core, x, starts, args.memory)[rows]
-            s_q2 = unroll(qf2.core, x, starts, args.memory)[rows]
+            s_q1, s_q2 = (unroll(qf.core, x, starts, args.memory)[rows] for qf in (qf1, qf2))
             q1, q2 = qf1(s_q1, action), qf2(s_q2, action)
             qf1_loss = ((q1 - target) ** 2).mean()
             qf2_loss = ((q2 - target) ** 2).mean()

@@ -25,7 +25,7 @@ TASKS=${ENVS:-"InvertedDoublePendulum-v5 Ant-v5 Walker2d-v5 HalfCheetah-v5 clean
 sweep() {  # sweep VARIANT SUFFIX ENVS... [-- flags]
   local variant=$1 suffix=$2; shift 2
   python -m cleancrit.sweep --algos ppo --variants "$variant" --seeds "$SEEDS" --total-timesteps "$STEPS" \
-    --workers "${WORKERS:-2}" --threads-per-run 1 ${DRY_RUN:+--dry-run} --exp-suffix "_headline$suffix" --env-ids "$@"
+    --workers "${WORKERS:-2}" --threads-per-run 1 --runs-dir "${RUNS_DIR:-runs}" ${DRY_RUN:+--dry-run} --exp-suffix "_headline$suffix" --env-ids "$@"
 }
 
 case ${1:-} in
@@ -39,5 +39,5 @@ case ${1:-} in
     sweep vanilla "" MountainCarContinuous-v0
     sweep motif+criticality "_d$DOSE" MountainCarContinuous-v0 -- --lambda-motif "$DOSE" --lambda-crit "$DOSE"
     sweep lyapunov "" MountainCarContinuous-v0 ;;
-  *) echo "usage: $0 crit|lyapunov|paper|inits|mountaincar [SEEDS]   (env DOSE, ENVS, STEPS, WORKERS)" >&2; exit 2 ;;
+  *) echo "usage: $0 crit|lyapunov|paper|inits|mountaincar [SEEDS]   (env DOSE, ENVS, STEPS, WORKERS, RUNS_DIR)" >&2; exit 2 ;;
 esac
