@@ -106,6 +106,7 @@ def main(args: Args) -> int:
             if term or trunc:
                 recent.append(float(info["episode"]["r"]))
                 writer.add_scalar("charts/episodic_return", recent[-1], step)
+                writer.add_scalar("charts/episodic_length", float(info["episode"]["l"]), step)
                 if reached is None and len(recent) == 20 and np.mean(recent) >= args.threshold:
                     reached = step
                 o, _ = env.reset()
@@ -131,6 +132,8 @@ def main(args: Args) -> int:
                 (pg + 0.5 * v_loss).backward()
                 nn.utils.clip_grad_norm_(params, 0.5)
                 opt.step()
+        # the policy's entropy (its std is state-independent), as the recurrent scripts' losses/entropy
+        writer.add_scalar("losses/entropy", Normal(torch.zeros(act_dim), logstd.exp()).entropy().sum().item(), step)
         elapsed = time.time() - t0
         writer.add_scalar("charts/SPS", int(step / elapsed), step)
         writer.add_scalar("charts/train_time_s", elapsed, step)
