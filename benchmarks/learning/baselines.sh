@@ -18,6 +18,14 @@
 #   bash benchmarks/learning/baselines.sh variant 1-3 _tkl02 --target-kl 0.02
 #   bash benchmarks/learning/baselines.sh variant 1-3 _wlr01 --recurrent-lr-scale 0.1
 #   python benchmarks/tables/baselines.py --record        # the table, and the seeds into recorded_baselines.csv
+#
+# Walker2d at 1M without memory (is the recurrence its gap?), and without memory at the
+# reference's rollout (1 env x 2048 steps) and minibatch size (32 of 64 steps):
+#   export ENVS=Walker2d-v5 WORKERS=1
+#   bash benchmarks/learning/baselines.sh variant 1 _nomem --no-memory &
+#   bash benchmarks/learning/baselines.sh variant 1 _nomem_rollout1x2048 --no-memory --num-envs 1 --num-steps 2048 \
+#       --num-minibatches 32 &
+#   wait
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
