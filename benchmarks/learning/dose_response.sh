@@ -21,7 +21,7 @@
 # is a 128-unit mlp critic since), unless CRITIC says otherwise: CRITIC="" runs PPO's defaults.
 # The dose at PPO's defaults (W at 0.1x the rate, the mlp critic), 100k steps, against the
 # vanilla seeds 1-5 of results/ppo_learning.md's _wlr01check:
-#   printf '%s\n' d0.003 d0.01 d0.03 | CRITIC="" STEPS=100000 EXP_TAG=_defaults \
+#   printf '%s\n' d0.01 d0.03 d0.1 d0.3 d1 d3 d10 default | CRITIC="" STEPS=100000 EXP_TAG=_defaults \
 #       xargs -P 2 -I G bash benchmarks/learning/dose_response.sh G 1-5
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -4,22 +4,22 @@
 # the full-state tasks, ppo_vanilla_baseline on the masked ones). Two runs at a time, one thread
 # each; a sweep skips finished runs and resumes interrupted ones, so any line can be rerun.
 #
-#   DOSE=0.01 bash benchmarks/learning/headline.sh crit [SEEDS]   # --crit, both lambdas = DOSE
+#   bash benchmarks/learning/headline.sh crit [SEEDS]             # --crit, both lambdas = DOSE (10)
 #   bash benchmarks/learning/headline.sh lyapunov [SEEDS]         # --crit-mode lyapunov, target 0
 #   bash benchmarks/learning/headline.sh paper [SEEDS]            # --crit at the paper's lambdas (30, 10); seed 1
 #   bash benchmarks/learning/headline.sh inits [SEEDS]            # --init esn and meanfield, IDP and Walker2d
 #   bash benchmarks/learning/headline.sh mountaincar [SEEDS]      # vanilla, crit, lyapunov: 300k steps, seeds 1-5
 #   ENVS="InvertedDoublePendulum-v5" bash benchmarks/learning/headline.sh crit 1-3   # a subset; DRY_RUN=1 prints the runs
 #
-# DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults (dose_response.sh's
-# header: "The dose at PPO's defaults"). The report over a task's runs:
+# DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults, 10 (results/criticality.md,
+# "The dose at PPO's defaults"). The report over a task's runs:
 #   python -m cleancrit.report runs/ --include "Walker2d-v5__ppo_*_headline*" \
 #       "Walker2d-v5__ppo_vanilla_baseline_wlr01__*" --baseline ppo_vanilla_baseline_wlr01 --out report/walker
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
 STEPS=${STEPS:-1000000}
-DOSE=${DOSE:-0.01}
+DOSE=${DOSE:-10}
 TASKS=${ENVS:-"InvertedDoublePendulum-v5 Ant-v5 Walker2d-v5 HalfCheetah-v5 cleancrit/Walker2d-P-v5 cleancrit/HalfCheetah-P-v5"}
 
 sweep() {  # sweep VARIANT SUFFIX ENVS... [-- flags]
