@@ -139,8 +139,10 @@ class Args:
     self_weight: float | None = -1.0
     """W's diagonal w_ii of every residual core at the start (None: the init's); Theorem 2
     assumes w_ii < 0. Plain tanh cores keep the init's diagonal"""
-    readout: Literal["state", "update"] = "state"
-    """what the heads read: the state h[t], or the bounded update tanh(W h + U x + b)"""
+    readout: Literal["state", "update", "tanh"] = "state"
+    """what the heads read: the state h[t], the bounded update tanh(W h + U x + b), or tanh(h[t]).
+    With w_ii = -1 the residual state settles at h = (I - offdiag W)^-1 (U x + b), linear in x;
+    'tanh' gives the heads a nonlinear view of it, as the one-layer agent without memory has"""
     input_init: Literal["fan_in", "rnn"] = "fan_in"
     """the cores' input weights U: 'fan_in' U(-1/sqrt(obs dim), +) as nn.Linear's, or 'rnn',
     PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""
@@ -297,6 +299,8 @@ class Agent(nn.Module):
         # (pre-activations with their gradient: the plain loop, not the fused one)
         out = core(x, h, starts, return_preact=update, return_trace=with_trace)
         states = torch.tanh(out.preact) if update else out.states
+        if self.readout == "tanh":
+            states = torch.tanh(states)
         return (states, out.last, out.trace) if with_trace else (states, out.last)
 
     def critic_features(self, x, h_c, starts=None):
