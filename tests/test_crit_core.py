@@ -189,6 +189,21 @@ def test_lyapunov_residual_linear_regime():
     assert abs(lam - math.log(cc.spectral_radius(torch.eye(50, dtype=torch.float64) + W))) < 0.02
 
 
+def test_residual_state_settles_linear_in_the_input():
+    # With w_ii = -1 the fixed point of h = h + tanh(W h + u) solves W h + u = 0, i.e.
+    # h = (I - offdiag W)^-1 u: linear in the drive u = U x + b however large u is (docs/METHOD.md §1)
+    torch.manual_seed(0)
+    core = cc.ResidualRNN(3, 16, self_weight=-1.0).double()
+    x = 3.0 * torch.randn(1, 2, 3, dtype=torch.float64).expand(300, 2, 3)  # held for 300 steps
+    with torch.no_grad():
+        h = core(x, torch.zeros(2, 16, dtype=torch.float64)).last
+        off = core.W - torch.diag(torch.diagonal(core.W))
+        u = x[0] @ core.weight_ih.T + core.bias
+        fixed = torch.linalg.solve(torch.eye(16, dtype=torch.float64) - off, u.T).T
+    assert u.abs().max() > 1.5  # a drive that tanh(u) would bend
+    torch.testing.assert_close(h, fixed)
+
+
 def test_core_resets_and_shapes():
     core = cc.ResidualRNN(3, 16)
     x = torch.randn(5, 2, 3)
