@@ -26,6 +26,15 @@
 #   bash benchmarks/learning/baselines.sh variant 1 _nomem_rollout1x2048 --no-memory --num-envs 1 --num-steps 2048 \
 #       --num-minibatches 32 &
 #   wait
+#
+# What the heads read (results/ppo_learning.md "What the heads read"), Walker2d at 1M:
+#   export ENVS=Walker2d-v5 WORKERS=1
+#   bash benchmarks/learning/baselines.sh variant 1 _rtanh --readout tanh &
+#   bash benchmarks/learning/baselines.sh variant 1 _celltanh --cell tanh &
+#   wait
+#   bash benchmarks/learning/baselines.sh variant 2 _rtanh --readout tanh &
+#   bash benchmarks/learning/baselines.sh variant 3 _rtanh --readout tanh &
+#   wait
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
