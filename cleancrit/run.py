@@ -254,7 +254,7 @@ class Run:
 
     def progress(self, global_step: int, diag: dict) -> int:
         """Log charts/SPS and print one progress line: step, SPS, mean return of the last 20
-        episodes, the motif proportions and rho(I + dt W) of the latest diagnostics. The SPS."""
+        episodes, the motif proportions and the spectral radius of the latest diagnostics. The SPS."""
         sps = self.sps(global_step)
         self.writer.add_scalar("charts/SPS", sps, global_step)
         self.writer.add_scalar("charts/train_time_s", self.wall_time(), global_step)  # resumes add up
@@ -263,9 +263,15 @@ class Run:
             self.writer.add_scalar("charts/SPS_learning", rate, global_step)
         ret = f"{np.mean(self.recent_returns):8.1f}" if self.recent_returns else "     n/a"
         props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
+        # the Jacobian at a fixed point: I + dt W for the residual cell, W for a plain tanh one
+        name, key = (
+            ("rho(W)", "rho_W")
+            if getattr(self.args, "cell", "residual") == "tanh"
+            else ("rho(I+dtW)", "rho_I_plus_dtW")
+        )
         print(
             f"step {global_step:>9}/{self.args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
-            f"p4..p10 {props} | rho(I+dtW) {diag.get('rho_I_plus_dtW', float('nan')):.3f}",
+            f"p4..p10 {props} | {name} {diag.get(key, float('nan')):.3f}",
             flush=True,
         )
         return sps
