@@ -139,10 +139,10 @@ class Args:
     self_weight: float | None = -1.0
     """W's diagonal w_ii of every residual core at the start (None: the init's); Theorem 2
     assumes w_ii < 0. Plain tanh cores keep the init's diagonal"""
-    readout: Literal["state", "update", "tanh"] = "state"
-    """what the heads read: the state h[t], the bounded update tanh(W h + U x + b), or tanh(h[t]).
-    With w_ii = -1 the residual state settles at h = (I - offdiag W)^-1 (U x + b), linear in x;
-    'tanh' gives the heads a nonlinear view of it, as the one-layer agent without memory has"""
+    readout: Literal["state", "update", "tanh"] = "tanh"
+    """what the heads read: tanh(h[t]), the state h[t] itself, or the bounded update
+    tanh(W h + U x + b). A residual state settles linear in the observation (docs/METHOD.md §1),
+    so a linear head on it is close to a linear policy; tanh(h) is a one-layer tanh network's view"""
     input_init: Literal["fan_in", "rnn"] = "fan_in"
     """the cores' input weights U: 'fan_in' U(-1/sqrt(obs dim), +) as nn.Linear's, or 'rnn',
     PyTorch's RNN init U(-1/sqrt(N), +) (the paper's)"""
@@ -171,13 +171,14 @@ PRESETS = {
         gae_lambda=0.98,
         clip_coef=0.2,
         max_episode_steps=10_000,
+        readout="state",
         **crit_core.PAPER_CORE,
         reg=crit_core.CritConfig(**crit_core.PAPER_REG),
     )
 }
 
 
-ADDED_SETTINGS = {"recurrent_lr_scale": 1.0, "head_lr_scale": 1.0}
+ADDED_SETTINGS = {"recurrent_lr_scale": 1.0, "head_lr_scale": 1.0, "readout": "state"}
 """Settings newer than some saved runs, with the value those runs trained with."""
 
 
