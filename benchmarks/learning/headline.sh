@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Does criticality help on the paper's headline tasks? Recurrent PPO at its defaults, 1M steps,
-# each variant against the vanilla runs of baselines.sh (exp names ppo_vanilla_baseline_wlr01 on
-# the full-state tasks, ppo_vanilla_baseline on the masked ones). Two runs at a time, one thread
+# each variant against the vanilla runs of baselines.sh at the same defaults (heads on tanh(h):
+# exp names ppo_vanilla_baseline_rtanh on the full-state tasks, ppo_vanilla_baseline on the masked
+# ones). Two runs at a time, one thread
 # each; a sweep skips finished runs and resumes interrupted ones, so any line can be rerun.
 #
 #   bash benchmarks/learning/headline.sh crit [SEEDS]             # --crit, both lambdas = DOSE (10)
@@ -14,7 +15,7 @@
 # DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults, 10 (results/criticality.md,
 # "The dose at PPO's defaults"). The report over a task's runs:
 #   python -m cleancrit.report runs/ --include "Walker2d-v5__ppo_*_headline*" \
-#       "Walker2d-v5__ppo_vanilla_baseline_wlr01__*" --baseline ppo_vanilla_baseline_wlr01 --out report/walker
+#       "Walker2d-v5__ppo_vanilla_baseline_rtanh__*" --baseline ppo_vanilla_baseline_rtanh --out report/walker
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
