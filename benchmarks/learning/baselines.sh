@@ -35,6 +35,15 @@
 #   bash benchmarks/learning/baselines.sh variant 2 _rtanh --readout tanh &
 #   bash benchmarks/learning/baselines.sh variant 3 _rtanh --readout tanh &
 #   wait
+#   bash benchmarks/learning/baselines.sh variant 2 _celltanh --cell tanh &
+#   bash benchmarks/learning/baselines.sh variant 3 _celltanh --cell tanh &
+#   wait
+#   bash benchmarks/learning/baselines.sh variant 2 _nomem --no-memory --readout state &  # as seed 1 ran
+#   bash benchmarks/learning/baselines.sh variant 3 _nomem --no-memory --readout state &
+#   wait
+#   ENVS=HalfCheetah-v5 bash benchmarks/learning/baselines.sh variant 1 _rtanh --readout tanh &  # then seed 2
+#   ENVS=InvertedDoublePendulum-v5 bash benchmarks/learning/baselines.sh variant 1 _rtanh --readout tanh &
+#   wait
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
