@@ -23,6 +23,9 @@
 # vanilla seeds 1-5 of results/ppo_learning.md's _wlr01check:
 #   printf '%s\n' d0.01 d0.03 d0.1 d0.3 d1 d3 d10 default | CRITIC="" STEPS=100000 EXP_TAG=_defaults \
 #       xargs -P 2 -I G bash benchmarks/learning/dose_response.sh G 1-5
+# The same with the heads on tanh(h), against default_check.sh's ppo_vanilla_dc_rtanh:
+#   printf '%s\n' d10 default | CRITIC="" STEPS=100000 EXP_TAG=_defaults_rtanh \
+#       xargs -P 2 -I G bash benchmarks/learning/dose_response.sh G 1-5 --readout tanh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 STEPS=${STEPS:-150000}
