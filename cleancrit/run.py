@@ -264,11 +264,7 @@ class Run:
         ret = f"{np.mean(self.recent_returns):8.1f}" if self.recent_returns else "     n/a"
         props = " ".join(f"{diag[f'p{m}']:.3f}" for m in crit_core.MOTIF_IDS) if diag else "n/a"
         # the Jacobian at a fixed point: I + dt W for the residual cell, W for a plain tanh one
-        name, key = (
-            ("rho(W)", "rho_W")
-            if getattr(self.args, "cell", "residual") == "tanh"
-            else ("rho(I+dtW)", "rho_I_plus_dtW")
-        )
+        name, key = ("rho(W)", "rho_W") if self.args.cell == "tanh" else ("rho(I+dtW)", "rho_I_plus_dtW")
         print(
             f"step {global_step:>9}/{self.args.total_timesteps} | SPS {sps:5d} | return(last 20) {ret} | "
             f"p4..p10 {props} | {name} {diag.get(key, float('nan')):.3f}",
