@@ -13,7 +13,9 @@
 #   ENVS="InvertedDoublePendulum-v5" bash benchmarks/learning/headline.sh crit 1-3   # a subset; DRY_RUN=1 prints the runs
 #
 # DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults, 10 (results/criticality.md,
-# "The dose at PPO's defaults" and "The dose with the heads on tanh(h)"). The report over a task's runs:
+# "The dose at PPO's defaults" and "The dose with the heads on tanh(h)"). The table, the aggregate
+# and the per-seed record (benchmarks/recorded_headline.csv): python benchmarks/tables/headline.py --record
+# The report over a task's runs:
 #   python -m cleancrit.report runs/ --include "Walker2d-v5__ppo_*_headline*" \
 #       "Walker2d-v5__ppo_vanilla_baseline_rtanh__*" --baseline ppo_vanilla_baseline_rtanh --out report/walker
 set -euo pipefail
