@@ -35,11 +35,11 @@ def test_threshold_is_the_lower_converged_score_and_steps_count_from_the_curve()
     }
     lines = headline.table(rows, "vanilla")
     crit = next(line for line in lines if "| crit |" in line).split("|")
-    # threshold 80; seed 1 first at or above it at the 2nd point (20k steps, 20 s), seed 2 at the 4th
-    assert crit[6].strip() == "80" and crit[7].strip() == "2 of 2"
-    assert crit[8].strip() == "30000 +- 14142" and crit[9].strip() == "30 +- 14"
-    vanilla = next(line for line in lines if "| vanilla |" in line).split("|")
-    assert vanilla[7].strip() == "1 of 2"  # seed 2 ends at 60, below its own group's mean 80
+    # threshold 80; crit's seed 1 first at or above it at the 2nd point (20k steps, 20 s), seed 2 at
+    # the 4th; vanilla's seed 1 at the 3rd, its seed 2 never (it ends at 60)
+    assert crit[6].strip() == "80" and crit[7].strip() == "2 of 2 / 1 of 2"
+    assert crit[8].strip() == "30000 +- 14142" and crit[9].strip() == "30000"
+    assert crit[10].strip() == "30 +- 14" and crit[11].strip() == "30"
 
 
 def test_probability_of_improvement_counts_pairs_and_halves_ties(monkeypatch):

@@ -122,10 +122,12 @@ def mean_std(values, digits: int = 0) -> str:
 
 
 def table(rows: dict, baseline: str) -> list[str]:
+    """Per task and group, one row; a variant's Table 1 columns give its seeds and vanilla's
+    at the variant's threshold, "reached" the seeds that reached it (variant / vanilla)."""
     lines = [
-        "| task | variant | seeds | last-100 | mean-20 at 50% | threshold | reached | steps to it | seconds to it "
-        "| p4 / p9 at the end | violation | Lyapunov | rho(I + W) | state RMS |",
-        "|" + "---|" * 14,
+        "| task | variant | seeds | last-100 | mean-20 at 50% | threshold | reached | steps to it | vanilla's steps "
+        "| seconds to it | vanilla's seconds | p4 / p9 at the end | violation | Lyapunov | rho(I + W) | state RMS |",
+        "|" + "---|" * 16,
     ]
     for env in sorted({e for (e, _, _) in rows}):
         vanilla = [r for (e, g, _), r in sorted(rows.items()) if e == env and g == baseline]
@@ -136,12 +138,14 @@ def table(rows: dict, baseline: str) -> list[str]:
             threshold = min(
                 np.mean([r["final20"] for r in seeds]), np.mean([r["final20"] for r in vanilla] or [np.inf])
             )
-            hits = [to_threshold(r, threshold) for r in seeds]
-            reached = [h for h in hits if np.isfinite(h[0])]
+            hits = [h for h in (to_threshold(r, threshold) for r in seeds) if np.isfinite(h[0])]
+            base = [h for h in (to_threshold(r, threshold) for r in vanilla) if np.isfinite(h[0])]
             lines.append(
                 f"| {env} | {group} | {len(seeds)} | {mean_std([r['last100'] for r in seeds])} "
-                f"| {mean_std([r['half20'] for r in seeds])} | {threshold:.0f} | {len(reached)} of {len(seeds)} "
-                f"| {mean_std([h[0] for h in reached])} | {mean_std([h[1] for h in reached])} "
+                f"| {mean_std([r['half20'] for r in seeds])} | {threshold:.0f} "
+                f"| {len(hits)} of {len(seeds)} / {len(base)} of {len(vanilla)} "
+                f"| {mean_std([h[0] for h in hits])} | {mean_std([h[0] for h in base])} "
+                f"| {mean_std([h[1] for h in hits])} | {mean_std([h[1] for h in base])} "
                 f"| {mean_std([r['p4'] for r in seeds], 3)} / {mean_std([r['p9'] for r in seeds], 3)} "
                 f"| {mean_std([r['violation'] for r in seeds], 3)} | {mean_std([r['lyapunov'] for r in seeds], 3)} "
                 f"| {mean_std([r['rho'] for r in seeds], 2)} | {mean_std([r['hidden_rms'] for r in seeds], 2)} |"
