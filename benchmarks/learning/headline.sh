@@ -12,8 +12,10 @@
 #   bash benchmarks/learning/headline.sh mountaincar [SEEDS]      # vanilla, crit, lyapunov: 300k steps, seeds 1-5
 #   ENVS="InvertedDoublePendulum-v5" bash benchmarks/learning/headline.sh crit 1-3   # a subset; DRY_RUN=1 prints the runs
 #
-# DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults, 10 (results/criticality.md,
-# "The dose at PPO's defaults" and "The dose with the heads on tanh(h)"). The table, the aggregate
+# DOSE is the largest dose neutral on InvertedPendulum at PPO's defaults in 100k steps, 10
+# (results/criticality.md, "The dose at PPO's defaults" and "The dose with the heads on tanh(h)");
+# over 1M steps it stops learning on IDP, Walker2d and HalfCheetah ("On the paper's headline
+# tasks"), so DOSE=1 and DOSE=0.1 are measured too. The table, the aggregate
 # and the per-seed record (benchmarks/recorded_headline.csv): python benchmarks/tables/headline.py --record
 # The report over a task's runs:
 #   python -m cleancrit.report runs/ --include "Walker2d-v5__ppo_*_headline*" \
