@@ -164,12 +164,13 @@ def aggregate(rows: dict, baseline: str, references: dict, episodes: int, reps: 
         "| variant | tasks | runs | IQM of normalised last-100 [95% CI] | P(beats vanilla) [95% CI] |",
         "|---|---|---|---|---|",
     ]
+    shared = sorted({e for (e, _, _) in rows if e in references and len(scores(e, baseline))})
+    bounds = {env: (random_return(env, episodes), references[env]) for env in shared}  # (random, reference)
     for group in [baseline] + sorted({g for (_, g, _) in rows if g != baseline}):
-        tasks = sorted({e for (e, g, _) in rows if g == group and e in references and len(scores(e, baseline))})
+        tasks = [e for e in shared if len(scores(e, group))]
         if not tasks:
             continue
-        bounds = {env: (random_return(env, episodes), references[env]) for env in tasks}
-        norm = [(scores(env, group) - lo) / (hi - lo) for env, (lo, hi) in bounds.items()]
+        norm = [(scores(env, group) - bounds[env][0]) / (bounds[env][1] - bounds[env][0]) for env in tasks]
         iqm = report.stratified_bootstrap(norm, reps, seed=0)["IQM"]
         better = stats.probability_of_improvement(
             [scores(e, group) for e in tasks], [scores(e, baseline) for e in tasks], reps
