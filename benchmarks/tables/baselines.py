@@ -81,6 +81,19 @@ def read_recorded(path: str) -> list[dict]:
         ]
 
 
+def record_new(path: str, fields: tuple, on_disk: dict, recorded: dict) -> None:
+    """Append the rows of ``on_disk`` ({key: row}) whose keys ``recorded`` lacks to the CSV at
+    ``path`` (its header first when the file is new)."""
+    new = [row for key, row in sorted(on_disk.items()) if key not in recorded]
+    exists = os.path.exists(path)
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fields)
+        if not exists:
+            writer.writeheader()
+        writer.writerows(new)
+    print(f"recorded {len(new)} seeds in {path}")
+
+
 def mean_std(values) -> str:
     v = np.array([x for x in values if np.isfinite(x)])
     if not len(v):
@@ -157,14 +170,7 @@ def main(args: Args) -> int:
     recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
     rows = recorded | on_disk  # a run on disk replaces its recorded row
     if args.record:
-        new = [row for key, row in sorted(on_disk.items()) if key not in recorded]
-        exists = os.path.exists(args.recorded)
-        with open(args.recorded, "a", newline="") as f:
-            writer = csv.DictWriter(f, FIELDS)
-            if not exists:
-                writer.writeheader()
-            writer.writerows(new)
-        print(f"recorded {len(new)} seeds in {args.recorded}")
+        record_new(args.recorded, FIELDS, on_disk, recorded)
     print(
         "| task | group | seeds | last-100 mean | "
         + " | ".join(f"mean-20 at {s // 1000}k" for s in AT)

@@ -36,7 +36,7 @@ import tyro
 from cleancrit import report, stats
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from baselines import random_return, read_recorded  # noqa: E402
+from baselines import random_return, read_recorded, record_new  # noqa: E402
 from seed_intervals import cpu_name  # noqa: E402
 
 GRID = 10_000  # steps between the recorded curve's points
@@ -198,14 +198,7 @@ def main(args: Args) -> int:
         with open(args.recorded) as f:
             recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in csv.DictReader(f)}
     if args.record:
-        new = [row for key, row in sorted(on_disk.items()) if key not in recorded]
-        exists = os.path.exists(args.recorded)
-        with open(args.recorded, "a", newline="") as f:
-            writer = csv.DictWriter(f, FIELDS)
-            if not exists:
-                writer.writeheader()
-            writer.writerows(new)
-        print(f"recorded {len(new)} seeds in {args.recorded}")
+        record_new(args.recorded, FIELDS, on_disk, recorded)
     rows = {k: parse(v) for k, v in (recorded | on_disk).items()}
     reference_runs = [r for r in read_recorded(args.references) if r["exp_name"] == "ppo_mlp_reference"]
     references = {
