@@ -44,6 +44,9 @@
 #   ENVS=HalfCheetah-v5 bash benchmarks/learning/baselines.sh variant 1 _rtanh --readout tanh &  # then seed 2
 #   ENVS=InvertedDoublePendulum-v5 bash benchmarks/learning/baselines.sh variant 1 _rtanh --readout tanh &
 #   wait
+#
+# A KL stop on Walker2d at 1M (results/ppo_learning.md "Walker2d's seed 3 at 1M"), seeds 1-3:
+#   ENVS=Walker2d-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _rtanh_tkl03 --target-kl 0.03
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
