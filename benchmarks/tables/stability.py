@@ -20,7 +20,7 @@ from cleancrit import report, stats
 
 @dataclasses.dataclass
 class Args:
-    pattern: str = "runs/InvertedPendulum-v5__*"
+    pattern: tyro.conf.Positional[str] = "runs/InvertedPendulum-v5__*"
     """glob of run directories"""
     high: float = 900.0
     """the score that counts as learned"""
