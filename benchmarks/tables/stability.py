@@ -1,6 +1,6 @@
 """Does a run that has learned stay learned? The off-policy stability check on InvertedPendulum.
 
-    python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_vanilla_stability__*"
+    python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_vanilla_fig8__*"
 
 Per run, over the mean of the last `window` training episodes at each episode end: the first step
 at which it reaches `high`, its lowest value after that, and the longest stretch after that (in
@@ -38,10 +38,8 @@ def collapse(steps, returns, last_step: int, high: float, low: float, window: in
     hit = stats.steps_to_score(steps, returns, high, window)
     if hit is None:
         return {"learned_at": None, "lowest_after": None, "longest_below": 0}
-    cumulative = np.concatenate([[0.0], np.cumsum(returns)])
-    ends = np.arange(1, len(returns) + 1)
-    starts = np.maximum(ends - window, 0)
-    rolling = (cumulative[ends] - cumulative[starts]) / (ends - starts)
+    # the report's "return at a step", at each episode end
+    rolling = report.return_at(report.Series(steps, returns, np.zeros_like(steps)), steps, window)
     longest, below_since = 0.0, None
     for step, value in zip(steps[hit:], rolling[hit:]):
         if value < low and below_since is None:
