@@ -6,7 +6,7 @@
 #
 #   bash benchmarks/learning/baselines.sh full [SEEDS]      # recurrent PPO, five full-state tasks
 #   bash benchmarks/learning/baselines.sh reference [SEEDS] # the feed-forward reference on the same tasks
-#   bash benchmarks/learning/baselines.sh masked [SEEDS]    # -P / -V tasks: recurrent and --no-memory
+#   bash benchmarks/learning/baselines.sh masked [SEEDS]    # -P / -V tasks: recurrent and --no-memory (ENVS: a subset)
 #   bash benchmarks/learning/baselines.sh variant SEEDS SUFFIX FLAGS...   # recurrent PPO with FLAGS, as _baselineSUFFIX
 #   bash benchmarks/learning/baselines.sh pairs SEEDS SUFFIX FLAGS...     # the same beside the reference, seed by seed
 #   STEPS=150000 RUNS_DIR=runs_probe ENVS=HalfCheetah-v5 bash benchmarks/learning/baselines.sh full 1-3   # a probe, apart
@@ -73,8 +73,8 @@ case ${1:-} in
       bash "$0" reference "$seed" &
       wait
     done ;;
-  masked) sweep _baseline $MASKED
-          sweep _baseline_nomem $MASKED -- --no-memory ;;
+  masked) sweep _baseline ${ENVS:-$MASKED}
+          sweep _baseline_nomem ${ENVS:-$MASKED} -- --no-memory ;;
   reference)
     seeds=$(seed_list)
     for env in $FULL; do for seed in $seeds; do echo "$env $seed"; done; done | xargs -P 2 -L 1 bash -c 'ls -d '"$RUNS"'/${0//\//-}__ppo_mlp_reference__$1__*/done.json > /dev/null 2>&1 || \
