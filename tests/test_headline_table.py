@@ -58,3 +58,20 @@ def test_probability_of_improvement_counts_pairs_and_halves_ties(monkeypatch):
     assert crit[5].strip().startswith("0.31 [")
     # normalised: A 0.2, 0.3; B 0.1 -> the IQM of (0.1, 0.2, 0.3) trims nothing of three: 0.2
     assert crit[4].strip().startswith("0.20 [")
+
+
+def test_each_task_takes_the_first_vanilla_group_it_has():
+    rows = {
+        ("Full-v0", "ppo_vanilla_baseline_rtanh", 1): row(1.0, [1]),
+        ("Full-v0", "ppo_vanilla_baseline", 1): row(2.0, [1]),  # an older vanilla: left out here
+        ("Full-v0", "ppo_lyapunov_headline", 1): row(3.0, [1]),
+        ("Masked-v0", "ppo_vanilla_baseline", 1): row(4.0, [1]),
+        ("Car-v0", "ppo_vanilla_headline", 1): row(5.0, [1]),
+    }
+    out = headline.label_vanilla(rows, ("ppo_vanilla_baseline_rtanh", "ppo_vanilla_baseline", "ppo_vanilla_headline"))
+    assert {k: r["last100"] for k, r in out.items()} == {
+        ("Full-v0", "vanilla", 1): 1.0,
+        ("Full-v0", "ppo_lyapunov_headline", 1): 3.0,
+        ("Masked-v0", "vanilla", 1): 4.0,
+        ("Car-v0", "vanilla", 1): 5.0,
+    }

@@ -4,8 +4,10 @@ aggregate over tasks.
 
     python benchmarks/tables/headline.py [--runs-dir runs] [--record]
 
-Groups: every ``ppo_*_headline*`` exp name and the vanilla one (``--baseline``,
-ppo_vanilla_baseline_rtanh from benchmarks/learning/baselines.sh). Per seed: the last-100 mean
+Groups: every ``ppo_*_headline*`` exp name, and per task the vanilla one: the first of
+``--baselines`` the task has (ppo_vanilla_baseline_rtanh and, on the masked tasks,
+ppo_vanilla_baseline from benchmarks/learning/baselines.sh; ppo_vanilla_headline on
+MountainCar), labelled "vanilla". Per seed: the last-100 mean
 (the baselines' statistic), the mean-20 at 50% of training (Fig. 8's), the crit/ diagnostics
 at the end (p4..p10, the mean violation, the largest Lyapunov exponent, rho(I + dt W), the state
 RMS) and the mean-20 curve every 10k steps with the training seconds there. ``--record`` appends
@@ -57,8 +59,8 @@ FIELDS = ("env_id", "exp_name", "seed", "last100", "final20", "half20", *END_TAG
 class Args:
     runs_dir: str = "runs"
     """folder of run directories"""
-    baseline: str = "ppo_vanilla_baseline_rtanh"
-    """the vanilla group's exp name"""
+    baselines: tuple[str, ...] = ("ppo_vanilla_baseline_rtanh", "ppo_vanilla_baseline", "ppo_vanilla_headline")
+    """exp names of the vanilla group; per task the first one it has"""
     include: str = "ppo_*_headline*"
     """exp names of the variants (a glob)"""
     recorded: str = "benchmarks/recorded_headline.csv"
@@ -183,9 +185,22 @@ def aggregate(rows: dict, baseline: str, references: dict, episodes: int, reps: 
     return lines
 
 
+def label_vanilla(rows: dict, baselines: tuple[str, ...]) -> dict:
+    """The rows with each task's vanilla group (the first of ``baselines`` it has) renamed
+    "vanilla" and the task's other ``baselines`` groups left out."""
+    out = {}
+    for env in {e for (e, _, _) in rows}:
+        groups = {g for (e, g, _) in rows if e == env}
+        vanilla = next((b for b in baselines if b in groups), None)
+        for (e, g, seed), r in rows.items():
+            if e == env and (g == vanilla or g not in baselines):
+                out[(e, "vanilla" if g == vanilla else g, seed)] = r
+    return out
+
+
 def main(args: Args) -> int:
     def in_study(exp_name: str) -> bool:
-        return exp_name == args.baseline or fnmatch.fnmatch(exp_name, args.include)
+        return exp_name in args.baselines or fnmatch.fnmatch(exp_name, args.include)
 
     try:
         paths = report.find_runs(args.runs_dir, "*__ppo_*")
@@ -199,15 +214,15 @@ def main(args: Args) -> int:
             recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in csv.DictReader(f)}
     if args.record:
         record_new(args.recorded, FIELDS, on_disk, recorded)
-    rows = {k: parse(v) for k, v in (recorded | on_disk).items()}
+    rows = label_vanilla({k: parse(v) for k, v in (recorded | on_disk).items() if in_study(k[1])}, args.baselines)
     reference_runs = [r for r in read_recorded(args.references) if r["exp_name"] == "ppo_mlp_reference"]
     references = {
         e: float(np.mean([r["last100"] for r in reference_runs if r["env_id"] == e]))
         for e in {r["env_id"] for r in reference_runs}
     }
-    print("\n".join(table(rows, args.baseline)))
+    print("\n".join(table(rows, "vanilla")))
     print()
-    print("\n".join(aggregate(rows, args.baseline, references, args.random_episodes, args.reps)))
+    print("\n".join(aggregate(rows, "vanilla", references, args.random_episodes, args.reps)))
     return 0
 
 
