@@ -29,3 +29,9 @@ def test_scores_are_normalised_by_random_and_the_reference(monkeypatch):
     # the IQM of (0.0, 0.5, 0.5, 1.0) is the mean of the middle two: 0.5
     row = next(line for line in lines if line.startswith("| ppo_vanilla_baseline | 2 | 4 |"))
     assert row.split("|")[4].strip().startswith("0.50 [")
+
+
+def test_only_full_state_tasks_get_cleanrls_anchor():
+    assert baselines.cleanrl_anchor("Walker2d-v5") == (2288, 572)
+    assert baselines.cleanrl_anchor("cleancrit/Walker2d-P-v5") is None
+    assert baselines.cleanrl_anchor("Ant-v5") is None  # published at 8M steps only

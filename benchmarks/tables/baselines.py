@@ -67,6 +67,11 @@ def seed_row(run: report.Run) -> dict:
     return row | {"train_s": run.training_seconds(), "cpu": cpu_name()}
 
 
+def cleanrl_anchor(env_id: str) -> tuple[int, int] | None:
+    """CleanRL's figure for a full-state task; a masked cleancrit/ task has none (it sees less)."""
+    return None if "/" in env_id else CLEANRL.get(env_id.split("-")[0])
+
+
 def in_study(exp_name: str) -> bool:
     return exp_name in GROUPS or exp_name.startswith("ppo_vanilla_baseline")
 
@@ -178,7 +183,7 @@ def main(args: Args) -> int:
         + "---|" * (6 + len(AT))
     )
     for env in sorted({k[0] for k in rows}):
-        anchor = CLEANRL.get(env.split("/")[-1].split("-")[0])
+        anchor = cleanrl_anchor(env)
         variants = sorted({g for (e, g, _) in rows if e == env and g not in GROUPS})
         for group in (*GROUPS, *variants):
             seeds = [row for (e, g, _), row in sorted(rows.items()) if e == env and g == group]
