@@ -8,7 +8,9 @@ the final ``model.pt``) and plays ``--episodes`` episodes in one env built with 
 settings (``env_id``, ``max_episode_steps``, ``flicker_p``, ``obs_noise_std``,
 ``sensor_dropout_p`` from config.json), without reward normalisation and with the saved
 observation normalisation frozen. Prints the mean +- std (population std) of the raw episodic
-returns and writes them, with each episode's return and length, to ``runs/<run_name>/eval.json``.
+returns and writes them, with each episode's return and length and the return's make-up per
+step (``play``'s tally: the env's ``reward_*`` terms, the action size, the terminations), to
+``runs/<run_name>/eval.json``.
 ``--capture-video`` records to ``runs/<run_name>/eval/videos`` (gymnasium's RecordVideo, which
 needs moviepy; it records episodes 0, 1, 8, 27, ...; without a display MuJoCo is told to render
 through EGL, ``MUJOCO_GL=egl``, unless MUJOCO_GL is set).
@@ -102,11 +104,20 @@ def make_eval_env(config: dict, obs_rms: dict | None, seed: int, run_dir: str, c
     return envs
 
 
-def play(policy, envs, episodes: int, seed: int) -> tuple[list[float], list[int]]:
+def play(policy, envs, episodes: int, seed: int, tally: dict | None = None) -> tuple[list[float], list[int]]:
     """Returns and lengths of ``episodes`` episodes of ``policy`` (the contract above) in the
     one-env vector env ``envs``, reset with ``seed`` first: the same weights give the same
-    numbers. The training scripts call this for their periodic evaluations too."""
+    numbers. The training scripts call this for their periodic evaluations too.
+
+    ``tally`` (a dict, filled in place): how the return is made up, for telling a policy that
+    ends its episodes on purpose from one that runs to the limit. ``"per_step"``: the mean per
+    step of each ``reward_*`` entry the env's info reports (MuJoCo's forward, control, contact
+    and survival terms) and of the action's mean absolute value (``"abs_action"``, after
+    clipping to a Box space's bounds); ``"terminated"``: how many episodes ended by
+    termination rather than the time limit."""
     returns, lengths = [], []
+    sums, steps, terminated = {}, 0, 0
+    space = envs.unwrapped.single_action_space  # the env's bounds (clip_actions unbounds the wrapper's)
     state = policy.initial_state(1)
     obs, _ = envs.reset(seed=seed)
     starts = torch.ones(1)
@@ -114,9 +125,19 @@ def play(policy, envs, episodes: int, seed: int) -> tuple[list[float], list[int]
         actions, state = policy.act(torch.as_tensor(obs, dtype=torch.float32), state, starts)
         obs, _, term, trunc, info = envs.step(actions)
         starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
+        if tally is not None:
+            step_info = info["final_info"] if term[0] or trunc[0] else info  # SAME_STEP: the reset's info replaces it
+            parts = {k: float(v[0]) for k, v in step_info.items() if k.startswith("reward_")}
+            if isinstance(space, gym.spaces.Box):
+                parts["abs_action"] = float(np.abs(np.clip(actions, space.low, space.high)).mean())
+            for k, v in parts.items():
+                sums[k] = sums.get(k, 0.0) + v
+            steps, terminated = steps + 1, terminated + bool(term[0])
         if "_episode" in info and info["_episode"][0]:
             returns.append(float(info["episode"]["r"][0]))
             lengths.append(int(info["episode"]["l"][0]))
+    if tally is not None:
+        tally.update(per_step={k: v / steps for k, v in sums.items()}, terminated=terminated)
     return returns, lengths
 
 
@@ -174,8 +195,8 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
     envs = make_eval_env(config, saved_obs_rms(ckpt), seed, run_dir, capture_video)
     try:
         policy = module.load_policy(ckpt, envs)
-        start = time.time()
-        returns, lengths = play(policy, envs, episodes, seed)
+        start, tally = time.time(), {}
+        returns, lengths = play(policy, envs, episodes, seed, tally)
     finally:
         envs.close()
     record = {
@@ -189,6 +210,7 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
         "std_return": float(np.std(returns)),
         "returns": returns,
         "lengths": lengths,
+        **tally,
         "wall_time_s": time.time() - start,
     }
     tmp = os.path.join(run_dir, "eval.json.tmp")
@@ -216,6 +238,8 @@ def main(argv=None):
         f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} deterministic episodes "
         f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}"
     )
+    parts = ", ".join(f"{k.removeprefix('reward_')} {v:.3f}" for k, v in r["per_step"].items())
+    print(f"per step: {parts}; {r['terminated']} of {r['episodes']} episodes terminated before the time limit")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cleancrit import checkpoint as ck
-from cleancrit.evaluate import evaluate
+from cleancrit.evaluate import evaluate, make_eval_env, play
 from cleancrit.evaluate import main as evaluate_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -308,11 +308,36 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
     assert record["algo"] == "ppo" and record["global_step"] == TOTAL and record["episodes"] == 3
     assert len(record["returns"]) == 3 and record["mean_return"] == pytest.approx(np.mean(record["returns"]))
     assert f"+- {record['std_return']:.2f} over 3 deterministic episodes" in res.stdout
+    assert "episodes terminated before the time limit" in res.stdout and record["terminated"] <= 3
     again = evaluate(str(run_dir), episodes=3)  # deterministic: same seed, same returns
     assert again["returns"] == record["returns"]
     os.remove(os.path.join(run_dir, "config.json"))
     with pytest.raises(SystemExit, match=r"^evaluate: error: .* no config.json \(not a run directory\?\)$"):
         evaluate_main([str(run_dir)])
+
+
+def test_play_tallies_the_return_by_its_terms():
+    """Hopper-v5's reward is the sum of its info's reward_* terms, so the per-step means times
+    the steps give back the episodes' returns; a constant action past the bounds counts as
+    clipped to them; a falling hopper's episodes end by termination."""
+
+    class Constant:
+        def initial_state(self, num_envs):
+            return None
+
+        def act(self, obs, state, starts):
+            return np.array([[2.0, -0.5, 0.3]]), state  # Hopper's bounds are +-1: |a| is 1, 0.5, 0.3
+
+    envs = make_eval_env({"env_id": "Hopper-v5"}, None, 3, "", False)
+    tally = {}
+    returns, lengths = play(Constant(), envs, 3, 3, tally)
+    envs.close()
+    parts = tally["per_step"]
+    assert set(parts) == {"reward_forward", "reward_ctrl", "reward_survive", "abs_action"}
+    terms = sum(v for k, v in parts.items() if k.startswith("reward_"))
+    assert terms * sum(lengths) == pytest.approx(sum(returns), rel=1e-5)
+    assert parts["abs_action"] == pytest.approx(0.6)
+    assert max(lengths) < 1000 and tally["terminated"] == 3
 
 
 @pytest.mark.parametrize("unit, end, left", [("update", 5, False), ("update", 4, True), ("step", 800, True)])
