@@ -239,7 +239,8 @@ def main(argv=None):
         f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}"
     )
     parts = ", ".join(f"{k.removeprefix('reward_')} {v:.3f}" for k, v in r["per_step"].items())
-    print(f"per step: {parts}; {r['terminated']} of {r['episodes']} episodes terminated before the time limit")
+    ended = f"{r['terminated']} of {r['episodes']} episodes terminated before the time limit"
+    print(f"per step: {parts}; {ended}" if parts else ended)
 
 
 if __name__ == "__main__":
