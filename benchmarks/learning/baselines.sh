@@ -47,6 +47,16 @@
 #
 # A KL stop on Walker2d at 1M (results/ppo_learning.md "Walker2d's seed 3 at 1M"), seeds 1-3:
 #   ENVS=Walker2d-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _rtanh_tkl03 --target-kl 0.03
+# Why Ant fails (results/ppo_learning.md "Why Ant fails"), seed 1 at 1M, two at a time, then
+# each final agent's reward terms per step:
+#   export ENVS=Ant-v5 WORKERS=1
+#   bash benchmarks/learning/baselines.sh variant 1 _nomem --no-memory &
+#   bash benchmarks/learning/baselines.sh variant 1 _rtanh_mb32 --readout tanh --num-minibatches 32 &
+#   wait
+#   bash benchmarks/learning/baselines.sh variant 1 _rtanh_head0125 --readout tanh --head-lr-scale 0.125 &
+#   bash benchmarks/learning/baselines.sh variant 1 _rtanh_n64 --readout tanh --hidden-size 64 &
+#   wait
+#   for run in runs/Ant-v5__ppo_vanilla_baseline_*__1__*; do python -m cleancrit.evaluate "$run" --episodes 10; done
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
