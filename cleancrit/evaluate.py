@@ -116,7 +116,7 @@ def play(policy, envs, episodes: int, seed: int, tally: dict | None = None) -> t
     clipping to a Box space's bounds); ``"terminated"``: how many episodes ended by
     termination rather than the time limit."""
     returns, lengths = [], []
-    sums, steps, terminated = {}, 0, 0
+    sums, terminated = {}, 0
     space = envs.unwrapped.single_action_space  # the env's bounds (clip_actions unbounds the wrapper's)
     state = policy.initial_state(1)
     obs, _ = envs.reset(seed=seed)
@@ -132,11 +132,12 @@ def play(policy, envs, episodes: int, seed: int, tally: dict | None = None) -> t
                 parts["abs_action"] = float(np.abs(np.clip(actions, space.low, space.high)).mean())
             for k, v in parts.items():
                 sums[k] = sums.get(k, 0.0) + v
-            steps, terminated = steps + 1, terminated + bool(term[0])
+            terminated += bool(term[0])
         if "_episode" in info and info["_episode"][0]:
             returns.append(float(info["episode"]["r"][0]))
             lengths.append(int(info["episode"]["l"][0]))
     if tally is not None:
+        steps = sum(lengths)  # the loop stops at an episode's end, so these are all its steps
         tally.update(per_step={k: v / steps for k, v in sums.items()}, terminated=terminated)
     return returns, lengths
 
