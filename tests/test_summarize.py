@@ -89,3 +89,16 @@ def test_seed_intervals_merges_runs_over_recorded_seeds(tmp_path, capsys):
         )
     )
     assert empty.read_text() == header + f"Env,g,1,handwritten,300,15.0,15.0,,,,{seed_intervals.cpu_name()}\n"
+
+
+def test_span_means_average_each_half_open_span():
+    """benchmarks/tables/spans.py: span i holds the steps in [edges[i], edges[i+1])."""
+    spec = importlib.util.spec_from_file_location(
+        "spans", pathlib.Path(__file__).parents[1] / "benchmarks" / "tables" / "spans.py"
+    )
+    spans = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(spans)
+    s = series([(0, 1.0), (50, 3.0), (100, 10.0), (150, 20.0), (300, 7.0)])
+    means = spans.span_means(s, [0, 100, 200, 300])
+    assert means[:2] == [2.0, 15.0]  # step 100 opens the second span, not the first
+    assert np.isnan(means[2])  # step 300 is the last edge: outside every span

@@ -119,10 +119,15 @@ def main(args: Args) -> int:
                 delta = buf_rew[t] + gamma * value_next * nonterminal - buf_val[t]
                 adv[t] = last = delta + gamma * lam * nonterminal * last
             ret = adv + buf_val
+        clipfracs = []
         for _ in range(epochs):
             for mb in torch.randperm(steps).split(steps // minibatches):
                 dist = Normal(actor(buf_obs[mb]), logstd.exp())
-                ratio = (dist.log_prob(buf_act[mb]).sum(-1) - buf_logp[mb]).exp()
+                logratio = dist.log_prob(buf_act[mb]).sum(-1) - buf_logp[mb]
+                ratio = logratio.exp()
+                with torch.no_grad():  # as algos/ppo_crit.py logs them: the last minibatch's KL, all clip fractions
+                    approx_kl = ((ratio - 1) - logratio).mean().item()
+                    clipfracs.append(((ratio - 1.0).abs() > clip).float().mean().item())
                 a = (adv[mb] - adv[mb].mean()) / (adv[mb].std() + 1e-8)
                 pg = torch.max(-a * ratio, -a * ratio.clamp(1 - clip, 1 + clip)).mean()
                 v = critic(buf_obs[mb]).squeeze(-1)
@@ -132,6 +137,8 @@ def main(args: Args) -> int:
                 (pg + 0.5 * v_loss).backward()
                 nn.utils.clip_grad_norm_(params, 0.5)
                 opt.step()
+        writer.add_scalar("losses/approx_kl", approx_kl, step)
+        writer.add_scalar("losses/clipfrac", np.mean(clipfracs), step)
         # the policy's entropy (its std is state-independent), as the recurrent scripts' losses/entropy
         writer.add_scalar("losses/entropy", Normal(torch.zeros(act_dim), logstd.exp()).entropy().sum().item(), step)
         elapsed = time.time() - t0
