@@ -37,7 +37,7 @@ def test_both_yardsticks_write_a_run_the_report_reads(tmp_path):
         assert reference.main(args) == 0
         (run_dir,) = tmp_path.glob(f"InvertedPendulum-v5__{algo}_mlp_reference__1__*")
         run = report.load_run(str(run_dir))
-        assert run.finished and run.seed == 1
+        assert run.finished and run.seed == 1 and run.algo == f"{algo}_mlp"
         assert len(run.scalars["charts/episodic_return"].values) > 10  # random IP episodes last a few steps
         assert list(run.scalars["charts/SPS"].steps) == [600]
     assert reference.main(reference.Args(env_id="NoSuchEnv-v0", runs_dir=str(tmp_path))) == 2

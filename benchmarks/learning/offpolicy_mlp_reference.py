@@ -111,7 +111,8 @@ def main(args: Args) -> int:
     run_dir = f"{args.runs_dir}/{args.env_id.replace('/', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
     writer = SummaryWriter(run_dir)
     with open(f"{run_dir}/config.json", "w") as f:
-        json.dump(dataclasses.asdict(args) | {"exp_name": exp_name, "variant": "vanilla"}, f, indent=1)
+        config = dataclasses.asdict(args) | {"algo": f"{args.algo}_mlp", "exp_name": exp_name, "variant": "vanilla"}
+        json.dump(config, f, indent=1)  # algo td3_mlp / sac_mlp: cleancrit.report groups it apart from td3 / sac
 
     h = args.hidden
     if args.algo == "td3":  # the actor, then the critics: the order of torch's draws behind results/offpolicy.md
