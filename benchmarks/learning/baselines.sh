@@ -57,6 +57,13 @@
 #   bash benchmarks/learning/baselines.sh variant 1 _rtanh_n64 --readout tanh --hidden-size 64 &
 #   wait
 #   for run in runs/Ant-v5__ppo_vanilla_baseline_*__1__*; do python -m cleancrit.evaluate "$run" --episodes 10; done
+# Ant at seeds 2-3 (results/ppo_learning.md "Ant at seeds 1-3"), each line beside another, then
+# the KL stop at N = 512 and how far each update moves the policy:
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _rtanh --readout tanh
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _rtanh_n64 --readout tanh --hidden-size 64
+#   ENVS=Ant-v5 bash benchmarks/learning/baselines.sh reference SEED
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant 1 _rtanh_tkl02 --readout tanh --target-kl 0.02
+#   python benchmarks/tables/spans.py --pattern "runs/Ant-v5__*"
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
