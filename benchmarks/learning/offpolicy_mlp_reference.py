@@ -106,6 +106,9 @@ def main(args: Args) -> int:
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     env.action_space.seed(args.seed)  # the warm-up actions
     scale = float(env.action_space.high[0])
+    if not (np.allclose(env.action_space.high, scale) and np.allclose(env.action_space.low, -scale)):
+        print(f"offpolicy_mlp_reference: {args.env_id}'s action bounds are not one symmetric [-c, c]", file=sys.stderr)
+        return 2
 
     exp_name = f"{args.algo}_mlp_reference"
     run_dir = f"{args.runs_dir}/{args.env_id.replace('/', '-')}__{exp_name}__{args.seed}__{int(time.time())}"
