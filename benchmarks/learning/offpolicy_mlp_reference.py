@@ -125,7 +125,8 @@ def main(args: Args) -> int:
         log_alpha = torch.zeros(1, requires_grad=True)
         alpha_opt = torch.optim.Adam([log_alpha], 1e-3)
     q1, q2 = mlp(obs_dim + act_dim, 1, h), mlp(obs_dim + act_dim, 1, h)
-    actor_t, q1_t, q2_t = copy.deepcopy(actor), copy.deepcopy(q1), copy.deepcopy(q2)  # SAC uses no actor_t
+    q1_t, q2_t = copy.deepcopy(q1), copy.deepcopy(q2)
+    actor_t = copy.deepcopy(actor) if args.algo == "td3" else None  # SAC's targets are the critics' alone
     actor_opt = torch.optim.Adam(actor.parameters(), 3e-4)
     q_opt = torch.optim.Adam(list(q1.parameters()) + list(q2.parameters()), 3e-4 if args.algo == "td3" else 1e-3)
 
