@@ -35,3 +35,39 @@ def test_only_full_state_tasks_get_cleanrls_anchor():
     assert baselines.cleanrl_anchor("Walker2d-v5") == (2288, 572)
     assert baselines.cleanrl_anchor("cleancrit/Walker2d-P-v5") is None
     assert baselines.cleanrl_anchor("Ant-v5") is None  # published at 8M steps only
+
+
+def test_memory_scores_pair_each_seed_with_its_full_state_run():
+    last100 = {
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline", 1): 800.0,  # (800 - 500) / (2000 - 500) = 0.20
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline", 2): 900.0,  # (900 - 700) / (1700 - 700) = 0.20
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", 1): 500.0,
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", 2): 700.0,
+        ("Hop-v5", baselines.FULL_STATE, 1): 2000.0,
+        ("Hop-v5", baselines.FULL_STATE, 2): 1700.0,
+        ("Hop-v5", baselines.FULL_STATE, 3): 2300.0,  # no masked runs of seed 3: no score
+        ("cleancrit/Walk-V-v5", "ppo_vanilla_baseline", 1): 300.0,
+        ("cleancrit/Walk-V-v5", "ppo_vanilla_baseline_nomem", 1): 400.0,  # no full-state run: no score
+    }
+    lines = baselines.memory_table({k: {"last100": v} for k, v in last100.items()})
+    hop = next(line for line in lines if line.startswith("| cleancrit/Hop-P-v5 "))
+    # spreads: recurrent 850 +- 71 starts at 779, above memoryless 600 +- 141's end at 741
+    cells = [c.strip() for c in hop.split("|")[1:-1]]
+    assert cells == [
+        "cleancrit/Hop-P-v5",
+        "850 +- 71 (n=2)",
+        "600 +- 141 (n=2)",
+        "2000 +- 300 (n=3)",
+        "0.20 / 0.20",
+        "yes",
+    ]
+    walk = [c.strip() for c in next(line for line in lines if line.startswith("| cleancrit/Walk-V-v5 ")).split("|")]
+    assert walk[4:7] == ["-", "-", "-"]  # one seed each and no full-state run: no score, no spread
+    assert not any(line.startswith("| Hop-v5") for line in lines)
+
+
+def test_overlapping_spreads_are_not_a_memory_effect():
+    last100 = {("cleancrit/Hop-P-v5", "ppo_vanilla_baseline", s): v for s, v in ((1, 800.0), (2, 1000.0))}
+    last100 |= {("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", s): v for s, v in ((1, 700.0), (2, 800.0))}
+    hop = baselines.memory_table({k: {"last100": v} for k, v in last100.items()})[2]
+    assert hop.split("|")[-2].strip() == "no"  # 900 - 141 = 759 is under 750 + 71 = 821

@@ -15,12 +15,18 @@ random), where reference is the feed-forward reference's mean over its seeds and
 return of a uniformly random policy (20 episodes, measured here); the IQM over every (task, seed)
 with a 95% stratified-bootstrap interval (cleancrit.report's). ``--plot`` draws each task's
 learning curves (the mean over seeds and its 95% t-band) from the runs on disk.
+
+The memory table, per masked task (cleancrit/<Task>-P-v5 or -V-v5): each seed's normalised
+memory score (recurrent - memoryless) / (full state - memoryless), the full state being the
+default agent's run of the same seed on <Task>-v5, and whether the recurrent agent is above the
+memoryless one outside the seed spread (its mean - std above the other's mean + std).
 """
 
 import csv
 import dataclasses
 import math
 import os
+import re
 import sys
 
 import gymnasium as gym
@@ -36,6 +42,8 @@ from seed_intervals import cpu_name  # noqa: E402
 GROUPS = ("ppo_vanilla_baseline", "ppo_vanilla_baseline_nomem", "ppo_mlp_reference")
 """The study's groups, listed first; other ppo_vanilla_baseline<suffix> groups (baselines.sh
 variant) follow them."""
+FULL_STATE = "ppo_vanilla_baseline_rtanh"
+"""The default agent's full-state runs (heads on tanh(h)), the memory score's upper end."""
 AT = (50_000, 150_000, 500_000, 1_000_000)
 # CleanRL's ppo_continuous_action.py, MuJoCo v4, 1M steps, 3 seeds: last-100 mean, mean +- std
 # over seeds (its docs/benchmark/ppo_continuous_action.md)
@@ -148,6 +156,36 @@ def aggregate(rows: dict, episodes: int, reps: int = 2000) -> list[str]:
     return lines
 
 
+def memory_table(rows: dict) -> list[str]:
+    """Per masked task: recurrent and memoryless last-100 (mean +- std), the per-seed memory
+    scores against the full-state run of the same seed, and whether the two spreads separate."""
+    lines = [
+        "| task | recurrent | memoryless | full state | memory score, per seed | recurrent above outside the spread |",
+        "|---|---|---|---|---|---|",
+    ]
+    for env in sorted({e for (e, _, _) in rows}):
+        masked = re.fullmatch(r"cleancrit/(\w+)-[PV]-v5", env)
+        if not masked:
+            continue
+
+        def last100(env_id, group):
+            return {s: r["last100"] for (e, g, s), r in rows.items() if e == env_id and g == group}
+
+        rec, mem = last100(env, GROUPS[0]), last100(env, GROUPS[1])
+        full = last100(f"{masked[1]}-v5", FULL_STATE)
+        scores = [(rec[s] - mem[s]) / (full[s] - mem[s]) for s in sorted(rec.keys() & mem.keys() & full.keys())]
+        r, m = (np.array([x for x in d.values() if np.isfinite(x)]) for d in (rec, mem))
+        separated = "-"
+        if len(r) > 1 and len(m) > 1:
+            separated = "yes" if r.mean() - r.std(ddof=1) > m.mean() + m.std(ddof=1) else "no"
+        lines.append(
+            f"| {env} | {mean_std(r)} | {mean_std(m)} | {mean_std(full.values())} | "
+            + (" / ".join(f"{x:.2f}" for x in scores) or "-")
+            + f" | {separated} |"
+        )
+    return lines
+
+
 def plot(runs: list[report.Run], path: str) -> None:
     """Each task's learning curves, every study group in one panel."""
     notes: list[str] = []
@@ -194,6 +232,8 @@ def main(args: Args) -> int:
             cells.append(mean_std([r["train_s"] for r in seeds]))
             cleanrl = f"{anchor[0]} +- {anchor[1]}" if anchor and group in GROUPS[::2] else ""
             print(f"| {env} | {group} | {len(seeds)} | " + " | ".join(cells) + f" | {cleanrl} |")
+    print()
+    print("\n".join(memory_table(rows)))
     print()
     print("\n".join(aggregate(rows, args.random_episodes)))
     if args.plot:
