@@ -1,0 +1,127 @@
+"""How far one Adam step through each weight group can move a saved PPO agent's policy.
+
+    python benchmarks/tables/policy_step.py RUN_DIR... [--steps 512] [--seed 0]
+
+Adam moves each weight by about its rate per step whatever the gradient's size, so how far a
+step moves the policy grows with how many weights feed each output: a group's reach is a
+matter of its width as much as of its rate. Per run: play ``--steps`` deterministic steps of the
+saved agent (cleancrit.evaluate's env: the run's settings, its observation statistics frozen),
+keeping the observations, episode starts and the actor core's states. Then, for each group
+(the core's input weights and bias, its recurrent W, the actor head), take the step
+``rate * sign(gradient)`` of a random objective sum(u * mean action), u standard normal per sample
+and action, at the group's rate as the run trained it (--learning-rate times --recurrent-lr-scale
+or --head-lr-scale, not annealed), and report the mean over samples of the Gaussian KL between
+the policy before and after (the std unchanged). The actions are recomputed as the training
+replays them: chunks of --seq-len steps from the stored states.
+"""
+
+import dataclasses
+import json
+import os
+import sys
+
+import numpy as np
+import torch
+import tyro
+
+from cleancrit import evaluate
+from cleancrit.checkpoint import saved_obs_rms
+
+
+@dataclasses.dataclass
+class Args:
+    run_dirs: tyro.conf.Positional[tuple[str, ...]]
+    """PPO run directories (a checkpoint or model.pt in each)"""
+    steps: int = 512
+    """deterministic steps to play for the samples (rounded down to whole chunks)"""
+    seed: int = 0
+    """the env's reset seed and the random objective's"""
+
+
+def record(policy, envs, steps: int, seed: int):
+    """``steps`` deterministic steps: observations [T, obs], starts [T], states before each step [T, N]."""
+    obs, _ = envs.reset(seed=seed)
+    state, starts = policy.initial_state(1), torch.ones(1)
+    observations, start_flags, states = [], [], []
+    for _ in range(steps):
+        o = torch.as_tensor(obs, dtype=torch.float32)
+        observations.append(o[0]), start_flags.append(starts[0]), states.append(state[0])
+        action, state = policy.act(o, state, starts)
+        obs, _, term, trunc, _ = envs.step(action)
+        starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
+    return torch.stack(observations), torch.stack(start_flags), torch.stack(states)
+
+
+def group_steps(agent, args, observations, starts, states, seed: int) -> dict[str, float]:
+    """Per weight group, the mean KL of one sign step at the group's rate (module docstring)."""
+    L = args.seq_len
+    T = len(observations) // L * L
+    if T == 0:
+        raise ValueError(f"need at least --seq-len ({L}) steps, got {len(observations)}")
+    obs = observations[:T].reshape(T // L, L, -1).transpose(0, 1)  # [L, chunks, obs]
+    flags, h0 = starts[:T].reshape(T // L, L).T, states[:T:L]
+
+    def mean_action():
+        s, _ = agent.features(agent.actor_core, agent.encoder(obs), h0, flags)
+        return agent.actor_head(s)
+
+    core, head = agent.actor_core, agent.actor_head
+    groups = {
+        "input weights and bias": ([core.weight_ih, core.bias], 1.0),
+        "recurrent W": ([core.weight_hh], args.recurrent_lr_scale),
+        "head weight and bias": ([head.weight, head.bias], args.head_lr_scale),  # the bias at the common rate
+    }
+    sigma = agent.actor_logstd.exp().detach()
+    with torch.no_grad():
+        before = mean_action()
+    u = torch.randn(before.shape, generator=torch.Generator().manual_seed(seed))
+    out = {}
+    for name, (params, scale) in groups.items():
+        agent.zero_grad()
+        (mean_action() * u).sum().backward()
+        saved = [p.detach().clone() for p in params]
+        with torch.no_grad():
+            for p in params:
+                rate = args.learning_rate * (scale if p is not head.bias else 1.0)
+                p.add_(rate * p.grad.sign())
+            after = mean_action()
+            for p, s in zip(params, saved):
+                p.copy_(s)
+        out[name] = 0.5 * (((after - before) / sigma) ** 2).sum(-1).mean().item()
+    return out
+
+
+def main(args: Args) -> int:
+    torch.set_num_threads(1)
+    ppo = evaluate.import_algo("ppo")
+    rows, failed = [], False
+    for run_dir in args.run_dirs:
+        try:
+            with open(os.path.join(run_dir, "config.json")) as f:
+                config = json.load(f)
+            if config.get("algo") != "ppo":
+                raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
+            ckpt = evaluate.load_agent_state(run_dir)
+        except (OSError, ValueError) as e:
+            print(f"error: {run_dir}: {e}", file=sys.stderr)
+            failed = True
+            continue
+        run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
+        envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
+        policy = ppo.load_policy(ckpt, envs)
+        steps = group_steps(policy.agent, run_args, *record(policy, envs, args.steps, args.seed), args.seed)
+        envs.close()
+        sigma = policy.agent.actor_logstd.exp().mean().item()
+        rows.append((os.path.basename(os.path.normpath(run_dir)), run_args.hidden_size, sigma, steps))
+    if not rows:
+        return 1
+    names = list(rows[0][3])
+    print("| run | N | mean std | " + " | ".join(f"KL of one step: {n}" for n in names) + " |")
+    print("|---|---|---|" + "---|" * len(names))
+    for run, n, sigma, steps in rows:
+        print(f"| {run} | {n} | {sigma:.3f} | " + " | ".join(f"{steps[k]:.1e}" for k in names) + " |")
+    return int(failed)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(tyro.cli(Args)))
