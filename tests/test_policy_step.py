@@ -59,3 +59,8 @@ def test_a_groups_kl_grows_with_the_square_of_its_rate():
     smaller = policy_step.group_steps(agent, args, obs, starts, states, seed=0)
     assert np.isclose(smaller["recurrent W"], small["recurrent W"] / 100, rtol=0.05)
     assert smaller["input weights and bias"] == small["input weights and bias"]  # the step is undone each time
+
+
+def test_without_memory_the_recurrent_weights_move_nothing():
+    agent, args, obs, starts, states = small_agent(memory=False)
+    assert policy_step.group_steps(agent, args, obs, starts, states, seed=0)["recurrent W"] == 0.0

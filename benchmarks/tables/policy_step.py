@@ -60,6 +60,8 @@ def group_steps(agent, args, observations, starts, states, seed: int) -> dict[st
         raise ValueError(f"need at least --seq-len ({L}) steps, got {len(observations)}")
     obs = observations[:T].reshape(T // L, L, -1).transpose(0, 1)  # [L, chunks, obs]
     flags, h0 = starts[:T].reshape(T // L, L).T, states[:T:L]
+    if not args.memory:  # every step starts from a zero state, as the policy plays it
+        flags = torch.ones_like(flags)
 
     def mean_action():
         s, _ = agent.features(agent.actor_core, agent.encoder(obs), h0, flags)
