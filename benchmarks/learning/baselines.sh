@@ -64,6 +64,13 @@
 #   ENVS=Ant-v5 bash benchmarks/learning/baselines.sh reference SEED
 #   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant 1 _rtanh_tkl02 --readout tanh --target-kl 0.02
 #   python benchmarks/tables/spans.py --pattern "runs/Ant-v5__*"
+#   python benchmarks/tables/policy_step.py runs/Ant-v5__ppo_vanilla_baseline_*   # each weight group's reach
+# N = 512 with the head's and W's rates scaled to N = 64's reach per step (1/8 each), seeds 1-2 side by side:
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _rtanh_head0125_wlr00125 --readout tanh \
+#       --head-lr-scale 0.125 --recurrent-lr-scale 0.0125
+# The masked tasks, a seed's two runs side by side (results/ppo_learning.md "Memory on masked MuJoCo"):
+#   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh full SEED
+#   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _nomem --no-memory
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
