@@ -58,7 +58,7 @@ def group_steps(agent, args, observations, starts, states, seed: int) -> dict[st
     T = len(observations) // L * L
     if T == 0:
         raise ValueError(f"need at least --seq-len ({L}) steps, got {len(observations)}")
-    obs = observations[:T].reshape(T // L, L, -1).transpose(0, 1)  # [L, chunks, obs]
+    obs = observations[:T].reshape(T // L, L, *observations.shape[1:]).transpose(0, 1)  # [L, chunks, *obs]
     flags, h0 = starts[:T].reshape(T // L, L).T, states[:T:L]
     if not args.memory:  # every step starts from a zero state, as the policy plays it
         flags = torch.ones_like(flags)
@@ -111,6 +111,11 @@ def main(args: Args) -> int:
         run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
         envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
         policy = ppo.load_policy(ckpt, envs)
+        if policy.agent.discrete:
+            print(f"error: {run_dir}: a discrete-action run (this table reads Gaussian policies)", file=sys.stderr)
+            envs.close()
+            failed = True
+            continue
         steps = group_steps(policy.agent, run_args, *record(policy, envs, args.steps, args.seed), args.seed)
         envs.close()
         sigma = policy.agent.actor_logstd.exp().mean().item()
