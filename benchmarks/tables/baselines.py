@@ -163,14 +163,14 @@ def memory_table(rows: dict) -> list[str]:
         "| task | recurrent | memoryless | full state | memory score, per seed | recurrent above outside the spread |",
         "|---|---|---|---|---|---|",
     ]
+
+    def last100(env_id, group):
+        return {s: r["last100"] for (e, g, s), r in rows.items() if e == env_id and g == group}
+
     for env in sorted({e for (e, _, _) in rows}):
         masked = re.fullmatch(r"cleancrit/(\w+)-[PV]-v5", env)
         if not masked:
             continue
-
-        def last100(env_id, group):
-            return {s: r["last100"] for (e, g, s), r in rows.items() if e == env_id and g == group}
-
         rec, mem = last100(env, GROUPS[0]), last100(env, GROUPS[1])
         full = last100(f"{masked[1]}-v5", FULL_STATE)
         scores = [(rec[s] - mem[s]) / (full[s] - mem[s]) for s in sorted(rec.keys() & mem.keys() & full.keys())]

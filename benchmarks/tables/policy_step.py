@@ -9,8 +9,8 @@ saved agent (cleancrit.evaluate's env: the run's settings, its observation stati
 keeping the observations, episode starts and the actor core's states. Then, for each group
 (the core's input weights and bias, its recurrent W, the actor head), take the step
 ``rate * sign(gradient)`` of a random objective sum(u * mean action), u standard normal per sample
-and action, at the group's rate as the run trained it (--learning-rate times --recurrent-lr-scale
-or --head-lr-scale, not annealed), and report the mean over samples of the Gaussian KL between
+and action, each weight at the rate the run's optimiser gives it (algos/ppo_crit.py's
+make_optimizer, not annealed), and report the mean over samples of the Gaussian KL between
 the policy before and after (the std unchanged). The actions are recomputed as the training
 replays them: chunks of --seq-len steps from the stored states.
 """
@@ -26,6 +26,8 @@ import tyro
 
 from cleancrit import evaluate
 from cleancrit.checkpoint import saved_obs_rms
+
+ppo = evaluate.import_algo("ppo")
 
 
 @dataclasses.dataclass
@@ -69,23 +71,23 @@ def group_steps(agent, args, observations, starts, states, seed: int) -> dict[st
 
     core, head = agent.actor_core, agent.actor_head
     groups = {
-        "input weights and bias": ([core.weight_ih, core.bias], 1.0),
-        "recurrent W": ([core.weight_hh], args.recurrent_lr_scale),
-        "head weight and bias": ([head.weight, head.bias], args.head_lr_scale),  # the bias at the common rate
+        "input weights and bias": [core.weight_ih, core.bias],
+        "recurrent W": [core.weight_hh],
+        "head weight and bias": [head.weight, head.bias],
     }
+    rate = {p: g["lr"] for g in ppo.make_optimizer(agent, args).param_groups for p in g["params"]}
     sigma = agent.actor_logstd.exp().detach()
     with torch.no_grad():
         before = mean_action()
     u = torch.randn(before.shape, generator=torch.Generator().manual_seed(seed))
     out = {}
-    for name, (params, scale) in groups.items():
+    for name, params in groups.items():
         agent.zero_grad()
         (mean_action() * u).sum().backward()
         saved = [p.detach().clone() for p in params]
         with torch.no_grad():
             for p in params:
-                rate = args.learning_rate * (scale if p is not head.bias else 1.0)
-                p.add_(rate * p.grad.sign())
+                p.add_(rate[p] * p.grad.sign())
             after = mean_action()
             for p, s in zip(params, saved):
                 p.copy_(s)
@@ -93,33 +95,37 @@ def group_steps(agent, args, observations, starts, states, seed: int) -> dict[st
     return out
 
 
+def measure(run_dir: str, args: Args) -> tuple:
+    """(run name, N, mean std, group_steps) for one run directory; ValueError or OSError if it
+    is not a PPO run with a Gaussian policy."""
+    with open(os.path.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    if config.get("algo") != "ppo":
+        raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
+    ckpt = evaluate.load_agent_state(run_dir)
+    run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
+    envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
+    try:
+        policy = ppo.load_policy(ckpt, envs)
+        agent = policy.agent
+        if agent.discrete:
+            raise ValueError("a discrete-action run (this table reads Gaussian policies)")
+        steps = group_steps(agent, run_args, *record(policy, envs, args.steps, args.seed), args.seed)
+    finally:
+        envs.close()
+    name = os.path.basename(os.path.normpath(run_dir))
+    return name, run_args.hidden_size, agent.actor_logstd.exp().mean().item(), steps
+
+
 def main(args: Args) -> int:
     torch.set_num_threads(1)
-    ppo = evaluate.import_algo("ppo")
     rows, failed = [], False
     for run_dir in args.run_dirs:
         try:
-            with open(os.path.join(run_dir, "config.json")) as f:
-                config = json.load(f)
-            if config.get("algo") != "ppo":
-                raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
-            ckpt = evaluate.load_agent_state(run_dir)
+            rows.append(measure(run_dir, args))
         except (OSError, ValueError) as e:
             print(f"error: {run_dir}: {e}", file=sys.stderr)
             failed = True
-            continue
-        run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
-        envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
-        policy = ppo.load_policy(ckpt, envs)
-        if policy.agent.discrete:
-            print(f"error: {run_dir}: a discrete-action run (this table reads Gaussian policies)", file=sys.stderr)
-            envs.close()
-            failed = True
-            continue
-        steps = group_steps(policy.agent, run_args, *record(policy, envs, args.steps, args.seed), args.seed)
-        envs.close()
-        sigma = policy.agent.actor_logstd.exp().mean().item()
-        rows.append((os.path.basename(os.path.normpath(run_dir)), run_args.hidden_size, sigma, steps))
     if not rows:
         return 1
     names = list(rows[0][3])
