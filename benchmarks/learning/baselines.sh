@@ -71,6 +71,9 @@
 #   bash benchmarks/learning/default_check.sh _wscaled --head-lr-scale 0.125 --recurrent-lr-scale 0.0125  # small tasks
 #   bash benchmarks/learning/default_check.sh _head0125 --head-lr-scale 0.125 &   # each half, side by side
 #   bash benchmarks/learning/default_check.sh _wlr00125 --recurrent-lr-scale 0.0125 &
+# Each half on Ant, seed by seed beside another run:
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant 1 _rtanh_wlr00125 --readout tanh --recurrent-lr-scale 0.0125
+#   ENVS=Ant-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant 2 _rtanh_head0125 --readout tanh --head-lr-scale 0.125
 # The masked tasks, a seed's two runs side by side (results/ppo_learning.md "Memory on masked MuJoCo"):
 #   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh full SEED
 #   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _nomem --no-memory
