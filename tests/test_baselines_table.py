@@ -71,3 +71,16 @@ def test_overlapping_spreads_are_not_a_memory_effect():
     last100 |= {("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", s): v for s, v in ((1, 700.0), (2, 800.0))}
     hop = baselines.memory_table({k: {"last100": v} for k, v in last100.items()})[2]
     assert hop.split("|")[-2].strip() == "no"  # 900 - 141 = 759 is under 750 + 71 = 821
+
+
+def test_no_memory_score_where_the_full_state_run_is_not_above_the_memoryless_one():
+    last100 = {
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline", 1): 900.0,  # (900 - 1000) / (950 - 1000) would read 2.0
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", 1): 1000.0,
+        ("Hop-v5", baselines.FULL_STATE, 1): 950.0,
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline", 2): 600.0,  # (600 - 500) / (1500 - 500) = 0.10
+        ("cleancrit/Hop-P-v5", "ppo_vanilla_baseline_nomem", 2): 500.0,
+        ("Hop-v5", baselines.FULL_STATE, 2): 1500.0,
+    }
+    hop = baselines.memory_table({k: {"last100": v} for k, v in last100.items()})[2]
+    assert hop.split("|")[5].strip() == "n/a / 0.10"

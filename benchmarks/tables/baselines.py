@@ -18,8 +18,9 @@ learning curves (the mean over seeds and its 95% t-band) from the runs on disk.
 
 The memory table, per masked task (cleancrit/<Task>-P-v5 or -V-v5): each seed's normalised
 memory score (recurrent - memoryless) / (full state - memoryless), the full state being the
-default agent's run of the same seed on <Task>-v5, and whether the recurrent agent is above the
-memoryless one outside the seed spread (its mean - std above the other's mean + std).
+default agent's run of the same seed on <Task>-v5 ("n/a" where that run is not above the
+memoryless one: then there is no gap for memory to close), and whether the recurrent agent is
+above the memoryless one outside the seed spread (its mean - std above the other's mean + std).
 """
 
 import csv
@@ -173,14 +174,15 @@ def memory_table(rows: dict) -> list[str]:
             continue
         rec, mem = last100(env, GROUPS[0]), last100(env, GROUPS[1])
         full = last100(f"{masked[1]}-v5", FULL_STATE)
-        scores = [(rec[s] - mem[s]) / (full[s] - mem[s]) for s in sorted(rec.keys() & mem.keys() & full.keys())]
+        gaps = [(rec[s] - mem[s], full[s] - mem[s]) for s in sorted(rec.keys() & mem.keys() & full.keys())]
+        scores = [f"{r / f:.2f}" if f > 0 else "n/a" for r, f in gaps]
         r, m = (np.array([x for x in d.values() if np.isfinite(x)]) for d in (rec, mem))
         separated = "-"
         if len(r) > 1 and len(m) > 1:
             separated = "yes" if r.mean() - r.std(ddof=1) > m.mean() + m.std(ddof=1) else "no"
         lines.append(
             f"| {env} | {mean_std(r)} | {mean_std(m)} | {mean_std(full.values())} | "
-            + (" / ".join(f"{x:.2f}" for x in scores) or "-")
+            + (" / ".join(scores) or "-")
             + f" | {separated} |"
         )
     return lines
