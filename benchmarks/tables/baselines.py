@@ -174,8 +174,10 @@ def memory_table(rows: dict) -> list[str]:
             continue
         rec, mem = last100(env, GROUPS[0]), last100(env, GROUPS[1])
         full = last100(f"{masked[1]}-v5", FULL_STATE)
-        gaps = [(rec[s] - mem[s], full[s] - mem[s]) for s in sorted(rec.keys() & mem.keys() & full.keys())]
-        scores = [f"{r / f:.2f}" if f > 0 else "n/a" for r, f in gaps]
+        scores = [
+            f"{(rec[s] - mem[s]) / (full[s] - mem[s]):.2f}" if full[s] > mem[s] else "n/a"
+            for s in sorted(rec.keys() & mem.keys() & full.keys())
+        ]
         r, m = (np.array([x for x in d.values() if np.isfinite(x)]) for d in (rec, mem))
         separated = "-"
         if len(r) > 1 and len(m) > 1:
