@@ -1,0 +1,151 @@
+"""Does a saved PPO agent's core carry the velocities a masked task hides? A linear probe.
+
+    python benchmarks/tables/memory_probe.py RUN_DIR... [--steps 4000] [--seed 0]
+
+On a positions-only task (cleancrit/<Task>-P-v5) a policy that needs the joint velocities must
+infer them from the history of positions. Per run: play ``--steps`` deterministic steps of the
+saved agent (cleancrit.evaluate's env: the run's settings, its observation statistics frozen),
+keeping what the policy saw, the episode starts, and MuJoCo's true velocities ``qvel`` (clipped
+to +-10, as the full-state observation clips them). Then fit ridge regressions from four inputs
+to the velocities on the first 70% of the steps and report the held-out R^2 on the rest (the
+mean over velocity coordinates, each standardised on the training part; the ridge weight picked
+on the last fifth of the training part):
+
+- ``obs``: the current observation alone, linearly (what the pose says of the velocities);
+- ``obs + previous``: the current and the previous observation (a finite difference: what one
+  step of memory gives);
+- ``heads' input, no memory``: what the actor's heads read, with the core's state reset at every
+  step (the same nonlinear features of the current observation, without the history);
+- ``heads' input``: what the heads read as the policy plays it (with the history).
+
+``heads' input`` well above ``no memory`` means the core's state carries the velocities; level
+with it means the policy acts on the current pose alone. For a ``--no-memory`` run the two are
+the same by construction.
+"""
+
+import dataclasses
+import json
+import os
+import sys
+
+import numpy as np
+import torch
+import tyro
+
+from cleancrit import evaluate
+from cleancrit.checkpoint import saved_obs_rms
+
+ppo = evaluate.import_algo("ppo")
+RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
+"""Ridge weights tried (on standardised inputs)"""
+
+
+@dataclasses.dataclass
+class Args:
+    run_dirs: tyro.conf.Positional[tuple[str, ...]]
+    """PPO run directories on MuJoCo tasks (a checkpoint or model.pt in each)"""
+    steps: int = 4000
+    """deterministic steps to play"""
+    seed: int = 0
+    """the env's reset seed"""
+
+
+def record(policy, envs, steps: int, seed: int):
+    """``steps`` deterministic steps: observations [T, obs], starts [T], true velocities [T, nv],
+    each velocity read when its observation was returned (SAME_STEP autoreset: the reset's)."""
+    sim = envs.unwrapped.envs[0].unwrapped.data
+    obs, _ = envs.reset(seed=seed)
+    state, starts = policy.initial_state(1), torch.ones(1)
+    observations, start_flags, velocities = [], [], []
+    for _ in range(steps):
+        o = torch.as_tensor(obs, dtype=torch.float32)
+        observations.append(o[0]), start_flags.append(starts[0]), velocities.append(np.clip(sim.qvel, -10, 10))
+        action, state = policy.act(o, state, starts)
+        obs, _, term, trunc, _ = envs.step(action)
+        starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
+    return torch.stack(observations), torch.stack(start_flags), np.array(velocities)
+
+
+def heads_input(agent, observations, starts) -> np.ndarray:
+    """What the actor's heads read at each step [T, N], the core run over the whole record."""
+    with torch.no_grad():
+        x = agent.encoder(observations[:, None])
+        s, _ = agent.features(agent.actor_core, x, torch.zeros(1, agent.actor_core.hidden_size), starts[:, None])
+    return s[:, 0].numpy()
+
+
+def ridge_r2(x: np.ndarray, y: np.ndarray, train: float = 0.7) -> float:
+    """Held-out R^2 (mean over y's columns) of a ridge regression of y on x, fitted on the first
+    ``train`` share of the rows, its weight picked on the last fifth of those."""
+    n_train = int(len(x) * train)
+    n_fit = int(n_train * 0.8)
+
+    def fit_score(fit: slice, test: slice, alpha: float) -> float:
+        mx, sx = x[fit].mean(0), x[fit].std(0) + 1e-8
+        my, sy = y[fit].mean(0), y[fit].std(0) + 1e-8
+        a, b = (x[fit] - mx) / sx, (y[fit] - my) / sy
+        w = np.linalg.solve(a.T @ a + alpha * np.eye(a.shape[1]), a.T @ b)
+        pred, truth = (x[test] - mx) / sx @ w, (y[test] - my) / sy
+        return float(np.mean(1 - ((truth - pred) ** 2).sum(0) / ((truth - truth.mean(0)) ** 2).sum(0)))
+
+    best = max(RIDGE, key=lambda alpha: fit_score(slice(0, n_fit), slice(n_fit, n_train), alpha))
+    return fit_score(slice(0, n_train), slice(n_train, None), best)
+
+
+def probe(observations, starts, velocities, with_memory, no_memory) -> dict[str, float]:
+    """The four held-out R^2 (module docstring) from a record and its two feature sets."""
+    obs = observations.numpy()
+    previous = np.concatenate([obs[:1] * 0, obs[:-1]]) * (1 - starts.numpy()[:, None])  # zero at a start
+    inputs = {
+        "obs": obs,
+        "obs + previous": np.concatenate([obs, previous], 1),
+        "heads' input, no memory": no_memory,
+        "heads' input": with_memory,
+    }
+    return {name: ridge_r2(x, velocities) for name, x in inputs.items()}
+
+
+def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
+    """(run name, episodes begun in the record, probe) for one run directory; ValueError or
+    OSError if it is not a PPO run on a MuJoCo task."""
+    with open(os.path.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    if config.get("algo") != "ppo":
+        raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
+    ckpt = evaluate.load_agent_state(run_dir)
+    envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
+    try:
+        if not hasattr(envs.unwrapped.envs[0].unwrapped, "data"):
+            raise ValueError(f"{config['env_id']} is not a MuJoCo task (no simulator state to probe)")
+        policy = ppo.load_policy(ckpt, envs)
+        observations, starts, velocities = record(policy, envs, args.steps, args.seed)
+    finally:
+        envs.close()
+    agent = policy.agent
+    played = starts if policy.memory else torch.ones_like(starts)
+    features = heads_input(agent, observations, played), heads_input(agent, observations, torch.ones_like(starts))
+    r2 = probe(observations, starts, velocities, *features)
+    return os.path.basename(os.path.normpath(run_dir)), int(starts.sum()), r2
+
+
+def main(args: Args) -> int:
+    torch.set_num_threads(1)
+    rows, failed = [], False
+    for run_dir in args.run_dirs:
+        try:
+            rows.append(measure(run_dir, args))
+        except (OSError, ValueError) as e:
+            print(f"error: {run_dir}: {e}", file=sys.stderr)
+            failed = True
+    if not rows:
+        return 1
+    names = list(rows[0][2])
+    print("| run | episodes | " + " | ".join(f"R^2 of the velocities from {n}" for n in names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for run, episodes, r2 in rows:
+        print(f"| {run} | {episodes} | " + " | ".join(f"{r2[k]:.2f}" for k in names) + " |")
+    return int(failed)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(tyro.cli(Args)))
