@@ -1,12 +1,13 @@
 """benchmarks/tables/memory_probe.py: the ridge probe against cases whose R^2 is known (an exact
-linear map, independent noise, a finite difference), and the features against the policy played
-step by step."""
+linear map, independent noise, a finite difference), the hidden entries against the full-state
+task's observation, and the features against the policy played step by step."""
 
 import importlib.util
 import pathlib
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
 
 from cleancrit.evaluate import import_algo
@@ -41,6 +42,23 @@ def test_the_previous_observation_recovers_a_finite_difference_that_the_current_
     assert r2["obs + previous"] > 0.99
     assert r2["obs"] < 0.2  # a random walk's position says little of its next step
     assert r2["heads' input"] < 0.05
+
+
+def test_the_hidden_entries_are_the_full_state_observations_velocities():
+    masked, full = gym.make("cleancrit/HalfCheetah-P-v5"), gym.make("HalfCheetah-v5")
+    hidden = memory_probe.hidden_entries(masked)
+    obs, _ = masked.reset(seed=3)
+    full_obs, _ = full.reset(seed=3)  # HalfCheetah-v5: qpos[1:] (8 entries), then qvel (9)
+    assert np.allclose(obs, full_obs[:8]) and np.allclose(hidden(), full_obs[8:])
+    action = masked.action_space.sample()
+    obs = masked.step(action)[0]
+    full_obs = full.step(action)[0]
+    assert np.allclose(obs, full_obs[:8]) and np.allclose(hidden(), full_obs[8:])
+
+
+def test_a_task_without_a_mask_has_nothing_to_probe():
+    with pytest.raises(ValueError, match="not a masked task"):
+        memory_probe.hidden_entries(gym.make("HalfCheetah-v5"))
 
 
 def test_heads_input_matches_the_policy_played_step_by_step():

@@ -1,26 +1,28 @@
-"""Does a saved PPO agent's core carry the velocities a masked task hides? A linear probe.
+"""Does a saved PPO agent's core carry what a masked task hides? A linear probe.
 
     python benchmarks/tables/memory_probe.py RUN_DIR... [--steps 4000] [--seed 0]
 
 On a positions-only task (cleancrit/<Task>-P-v5) a policy that needs the joint velocities must
-infer them from the history of positions. Per run: play ``--steps`` deterministic steps of the
-saved agent (cleancrit.evaluate's env: the run's settings, its observation statistics frozen),
-keeping what the policy saw, the episode starts, and MuJoCo's true velocities ``qvel`` (clipped
-to +-10, as the full-state observation clips them). Then fit ridge regressions from four inputs
-to the velocities on the first 70% of the steps and report the held-out R^2 on the rest (the
-mean over velocity coordinates, each standardised on the training part; the ridge weight picked
-on the last fifth of the training part):
+infer them from the history of positions; on a velocities-only one (-V), the positions from the
+history of velocities. Per run: play ``--steps`` deterministic steps of the saved agent
+(cleancrit.evaluate's env: the run's settings, its observation statistics frozen), keeping what
+the policy saw, the episode starts, and the entries of the full-state observation that the mask
+dropped (``cleancrit.pomdp.MaskObservation``'s input, so clipped as the full-state task clips
+them). Then fit ridge regressions from four inputs to the hidden entries on the first 70% of the
+steps and report the held-out R^2 on the rest (the mean over the hidden entries, each
+standardised on the training part; the ridge weight picked on the last fifth of the training
+part):
 
-- ``obs``: the current observation alone, linearly (what the pose says of the velocities);
-- ``obs + previous``: the current and the previous observation (a finite difference: what one
-  step of memory gives);
+- ``obs``: the current observation alone, linearly (what it says by itself of the hidden ones);
+- ``obs + previous``: the current and the previous observation (on a -P task a finite
+  difference: what one step of memory gives);
 - ``heads' input, no memory``: what the actor's heads read, with the core's state reset at every
   step (the same nonlinear features of the current observation, without the history);
 - ``heads' input``: what the heads read as the policy plays it (with the history).
 
-``heads' input`` well above ``no memory`` means the core's state carries the velocities; level
-with it means the policy acts on the current pose alone. For a ``--no-memory`` run the two are
-the same by construction.
+``heads' input`` well above ``no memory`` means the core's state carries what is hidden; level
+with it means the policy acts on the current observation alone. For a ``--no-memory`` run the
+two are the same by construction.
 """
 
 import dataclasses
@@ -28,12 +30,14 @@ import json
 import os
 import sys
 
+import gymnasium as gym
 import numpy as np
 import torch
 import tyro
 
 from cleancrit import evaluate
 from cleancrit.checkpoint import saved_obs_rms
+from cleancrit.pomdp import MaskObservation
 
 ppo = evaluate.import_algo("ppo")
 RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
@@ -43,27 +47,45 @@ RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 @dataclasses.dataclass
 class Args:
     run_dirs: tyro.conf.Positional[tuple[str, ...]]
-    """PPO run directories on MuJoCo tasks (a checkpoint or model.pt in each)"""
+    """PPO run directories on masked tasks (a checkpoint or model.pt in each)"""
     steps: int = 4000
     """deterministic steps to play"""
     seed: int = 0
     """the env's reset seed"""
 
 
+def hidden_entries(env: gym.Env):
+    """A function returning the full-state observation's entries that the env's mask last
+    dropped; ValueError if the env has no MaskObservation."""
+    while not isinstance(env, MaskObservation):
+        if not isinstance(env, gym.Wrapper):
+            raise ValueError("not a masked task (cleancrit/<Task>-P-v5 or -V-v5): nothing is hidden")
+        env = env.env
+    mask, dropped = env, np.setdiff1d(np.arange(env.env.observation_space.shape[0]), env.kept)
+    keep_last = mask.observation
+
+    def observation(full):  # the wrapper's own step and reset call it with the full observation
+        mask.last_full = full
+        return keep_last(full)
+
+    mask.observation = observation
+    return lambda: mask.last_full[dropped]
+
+
 def record(policy, envs, steps: int, seed: int):
-    """``steps`` deterministic steps: observations [T, obs], starts [T], true velocities [T, nv],
-    each velocity read when its observation was returned (SAME_STEP autoreset: the reset's)."""
-    sim = envs.unwrapped.envs[0].unwrapped.data
+    """``steps`` deterministic steps: observations [T, obs], starts [T], hidden entries [T, k],
+    each read when its observation was returned (SAME_STEP autoreset: the reset's)."""
+    hidden = hidden_entries(envs.unwrapped.envs[0])
     obs, _ = envs.reset(seed=seed)
     state, starts = policy.initial_state(1), torch.ones(1)
-    observations, start_flags, velocities = [], [], []
+    observations, start_flags, targets = [], [], []
     for _ in range(steps):
         o = torch.as_tensor(obs, dtype=torch.float32)
-        observations.append(o[0]), start_flags.append(starts[0]), velocities.append(np.clip(sim.qvel, -10, 10))
+        observations.append(o[0]), start_flags.append(starts[0]), targets.append(hidden())
         action, state = policy.act(o, state, starts)
         obs, _, term, trunc, _ = envs.step(action)
         starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-    return torch.stack(observations), torch.stack(start_flags), np.array(velocities)
+    return torch.stack(observations), torch.stack(start_flags), np.array(targets)
 
 
 def heads_input(agent, observations, starts) -> np.ndarray:
@@ -92,7 +114,7 @@ def ridge_r2(x: np.ndarray, y: np.ndarray, train: float = 0.7) -> float:
     return fit_score(slice(0, n_train), slice(n_train, None), best)
 
 
-def probe(observations, starts, velocities, with_memory, no_memory) -> dict[str, float]:
+def probe(observations, starts, hidden, with_memory, no_memory) -> dict[str, float]:
     """The four held-out R^2 (module docstring) from a record and its two feature sets."""
     obs = observations.numpy()
     previous = np.concatenate([obs[:1] * 0, obs[:-1]]) * (1 - starts.numpy()[:, None])  # zero at a start
@@ -102,12 +124,12 @@ def probe(observations, starts, velocities, with_memory, no_memory) -> dict[str,
         "heads' input, no memory": no_memory,
         "heads' input": with_memory,
     }
-    return {name: ridge_r2(x, velocities) for name, x in inputs.items()}
+    return {name: ridge_r2(x, hidden) for name, x in inputs.items()}
 
 
 def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
     """(run name, episodes begun in the record, probe) for one run directory; ValueError or
-    OSError if it is not a PPO run on a MuJoCo task."""
+    OSError if it is not a PPO run on a masked task."""
     with open(os.path.join(run_dir, "config.json")) as f:
         config = json.load(f)
     if config.get("algo") != "ppo":
@@ -115,16 +137,14 @@ def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
     ckpt = evaluate.load_agent_state(run_dir)
     envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
     try:
-        if not hasattr(envs.unwrapped.envs[0].unwrapped, "data"):
-            raise ValueError(f"{config['env_id']} is not a MuJoCo task (no simulator state to probe)")
         policy = ppo.load_policy(ckpt, envs)
-        observations, starts, velocities = record(policy, envs, args.steps, args.seed)
+        observations, starts, hidden = record(policy, envs, args.steps, args.seed)
     finally:
         envs.close()
     agent = policy.agent
     played = starts if policy.memory else torch.ones_like(starts)
     features = heads_input(agent, observations, played), heads_input(agent, observations, torch.ones_like(starts))
-    r2 = probe(observations, starts, velocities, *features)
+    r2 = probe(observations, starts, hidden, *features)
     return os.path.basename(os.path.normpath(run_dir)), int(starts.sum()), r2
 
 
@@ -140,7 +160,7 @@ def main(args: Args) -> int:
     if not rows:
         return 1
     names = list(rows[0][2])
-    print("| run | episodes | " + " | ".join(f"R^2 of the velocities from {n}" for n in names) + " |")
+    print("| run | episodes | " + " | ".join(f"R^2 of the hidden entries from {n}" for n in names) + " |")
     print("|---|---|" + "---|" * len(names))
     for run, episodes, r2 in rows:
         print(f"| {run} | {episodes} | " + " | ".join(f"{r2[k]:.2f}" for k in names) + " |")
