@@ -78,8 +78,8 @@
 #   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh full SEED
 #   ENVS=cleancrit/Hopper-P-v5 WORKERS=1 bash benchmarks/learning/baselines.sh variant SEED _nomem --no-memory
 # What the masked tasks' cores carry of the hidden velocities (results/ppo_learning.md "What the cores carry"):
-#   python benchmarks/tables/memory_probe.py runs/cleancrit-*-P-v5__ppo_vanilla_baseline__* \
-#       runs/cleancrit-*-P-v5__ppo_vanilla_baseline_nomem__*
+#   python benchmarks/tables/memory_probe.py runs/cleancrit-*-v5__ppo_vanilla_baseline__* \
+#       runs/cleancrit-*-v5__ppo_vanilla_baseline_nomem__*
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${2:-1-3}
