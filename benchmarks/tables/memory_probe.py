@@ -65,7 +65,7 @@ def hidden_entries(env: gym.Env):
     keep_last = mask.observation
 
     def observation(full):  # the wrapper's own step and reset call it with the full observation
-        mask.last_full = full
+        mask.last_full = np.array(full)
         return keep_last(full)
 
     mask.observation = observation
@@ -150,6 +150,11 @@ def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
 
 def main(args: Args) -> int:
     torch.set_num_threads(1)
+    if args.steps < 100:
+        print(
+            f"error: --steps must be at least 100 (the probes hold out 30% of them), got {args.steps}", file=sys.stderr
+        )
+        return 2
     rows, failed = [], False
     for run_dir in args.run_dirs:
         try:
