@@ -39,7 +39,9 @@ from cleancrit import evaluate
 from cleancrit.checkpoint import saved_obs_rms
 from cleancrit.pomdp import MaskObservation
 
-ppo = evaluate.import_algo("ppo")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from policy_step import ppo, record  # noqa: E402
+
 RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 """Ridge weights tried (on standardised inputs)"""
 
@@ -70,22 +72,6 @@ def hidden_entries(env: gym.Env):
 
     mask.observation = observation
     return lambda: mask.last_full[dropped]
-
-
-def record(policy, envs, steps: int, seed: int):
-    """``steps`` deterministic steps: observations [T, obs], starts [T], hidden entries [T, k],
-    each read when its observation was returned (SAME_STEP autoreset: the reset's)."""
-    hidden = hidden_entries(envs.unwrapped.envs[0])
-    obs, _ = envs.reset(seed=seed)
-    state, starts = policy.initial_state(1), torch.ones(1)
-    observations, start_flags, targets = [], [], []
-    for _ in range(steps):
-        o = torch.as_tensor(obs, dtype=torch.float32)
-        observations.append(o[0]), start_flags.append(starts[0]), targets.append(hidden())
-        action, state = policy.act(o, state, starts)
-        obs, _, term, trunc, _ = envs.step(action)
-        starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-    return torch.stack(observations), torch.stack(start_flags), np.array(targets)
 
 
 def heads_input(agent, observations, starts) -> np.ndarray:
@@ -138,7 +124,8 @@ def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
     envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
     try:
         policy = ppo.load_policy(ckpt, envs)
-        observations, starts, hidden = record(policy, envs, args.steps, args.seed)
+        hidden_now = hidden_entries(envs.unwrapped.envs[0])
+        observations, starts, _, hidden = record(policy, envs, args.steps, args.seed, read=hidden_now)
     finally:
         envs.close()
     agent = policy.agent

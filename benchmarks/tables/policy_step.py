@@ -40,18 +40,23 @@ class Args:
     """the env's reset seed and the random objective's"""
 
 
-def record(policy, envs, steps: int, seed: int):
-    """``steps`` deterministic steps: observations [T, obs], starts [T], states before each step [T, N]."""
+def record(policy, envs, steps: int, seed: int, read=None):
+    """``steps`` deterministic steps: observations [T, obs], starts [T], states before each step
+    [T, N]; with ``read`` (a function of nothing), a fourth array [T, ...] of what it returned
+    when each observation was returned (SAME_STEP autoreset: the reset's)."""
     obs, _ = envs.reset(seed=seed)
     state, starts = policy.initial_state(1), torch.ones(1)
-    observations, start_flags, states = [], [], []
+    observations, start_flags, states, reads = [], [], [], []
     for _ in range(steps):
         o = torch.as_tensor(obs, dtype=torch.float32)
         observations.append(o[0]), start_flags.append(starts[0]), states.append(state[0])
+        if read is not None:
+            reads.append(read())
         action, state = policy.act(o, state, starts)
         obs, _, term, trunc, _ = envs.step(action)
         starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-    return torch.stack(observations), torch.stack(start_flags), torch.stack(states)
+    out = torch.stack(observations), torch.stack(start_flags), torch.stack(states)
+    return out if read is None else (*out, np.array(reads))
 
 
 def group_steps(agent, args, observations, starts, states, seed: int) -> dict[str, float]:
