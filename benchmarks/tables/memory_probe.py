@@ -40,7 +40,7 @@ from cleancrit.checkpoint import saved_obs_rms
 from cleancrit.pomdp import MaskObservation
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from policy_step import ppo, record  # noqa: E402
+from policy_step import measure_each, ppo, record  # noqa: E402
 
 RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 """Ridge weights tried (on standardised inputs)"""
@@ -136,19 +136,12 @@ def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
 
 
 def main(args: Args) -> int:
-    torch.set_num_threads(1)
     if args.steps < 100:
         print(
             f"error: --steps must be at least 100 (the probes hold out 30% of them), got {args.steps}", file=sys.stderr
         )
         return 2
-    rows, failed = [], False
-    for run_dir in args.run_dirs:
-        try:
-            rows.append(measure(run_dir, args))
-        except (OSError, ValueError) as e:
-            print(f"error: {run_dir}: {e}", file=sys.stderr)
-            failed = True
+    rows, failed = measure_each(measure, args)
     if not rows:
         return 1
     names = list(rows[0][2])

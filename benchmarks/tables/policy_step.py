@@ -122,7 +122,9 @@ def measure(run_dir: str, args: Args) -> tuple:
     return name, run_args.hidden_size, agent.actor_logstd.exp().mean().item(), steps
 
 
-def main(args: Args) -> int:
+def measure_each(measure, args) -> tuple[list, bool]:
+    """``measure(run_dir, args)`` for each of ``args.run_dirs``, one thread: (the rows of those
+    that worked, whether any failed); a failure prints one line and the rest go on."""
     torch.set_num_threads(1)
     rows, failed = [], False
     for run_dir in args.run_dirs:
@@ -131,6 +133,11 @@ def main(args: Args) -> int:
         except (OSError, ValueError) as e:
             print(f"error: {run_dir}: {e}", file=sys.stderr)
             failed = True
+    return rows, failed
+
+
+def main(args: Args) -> int:
+    rows, failed = measure_each(measure, args)
     if not rows:
         return 1
     names = list(rows[0][3])
