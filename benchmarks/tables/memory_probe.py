@@ -26,7 +26,6 @@ two are the same by construction.
 """
 
 import dataclasses
-import json
 import os
 import sys
 
@@ -35,12 +34,10 @@ import numpy as np
 import torch
 import tyro
 
-from cleancrit import evaluate
-from cleancrit.checkpoint import saved_obs_rms
 from cleancrit.pomdp import MaskObservation
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from policy_step import measure_each, ppo, record  # noqa: E402
+from policy_step import measure_each, opened_ppo_run, record  # noqa: E402
 
 RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 """Ridge weights tried (on standardised inputs)"""
@@ -116,18 +113,9 @@ def probe(observations, starts, hidden, with_memory, no_memory) -> dict[str, flo
 def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
     """(run name, episodes begun in the record, probe) for one run directory; ValueError or
     OSError if it is not a PPO run on a masked task."""
-    with open(os.path.join(run_dir, "config.json")) as f:
-        config = json.load(f)
-    if config.get("algo") != "ppo":
-        raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
-    ckpt = evaluate.load_agent_state(run_dir)
-    envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), args.seed, run_dir, False)
-    try:
-        policy = ppo.load_policy(ckpt, envs)
+    with opened_ppo_run(run_dir, args.seed) as (_, envs, policy):
         hidden_now = hidden_entries(envs.unwrapped.envs[0])
         observations, starts, _, hidden = record(policy, envs, args.steps, args.seed, read=hidden_now)
-    finally:
-        envs.close()
     agent = policy.agent
     played = starts if policy.memory else torch.ones_like(starts)
     features = heads_input(agent, observations, played), heads_input(agent, observations, torch.ones_like(starts))
