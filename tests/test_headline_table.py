@@ -51,13 +51,15 @@ def test_probability_of_improvement_counts_pairs_and_halves_ties(monkeypatch):
         ("A-v0", "crit", 2): row(30.0, [1]),  # beats 10, ties 30: 1.5 of 2
         ("B-v0", "vanilla", 1): row(5.0, [1]),
         ("B-v0", "crit", 1): row(1.0, [1]),  # loses: 0
+        ("Masked-v0", "vanilla", 1): row(2.0, [1]),  # no reference: in P, not in the IQM
+        ("Masked-v0", "crit", 1): row(3.0, [1]),  # wins: 1
     }
     lines = headline.aggregate(rows, "vanilla", {"A-v0": 100.0, "B-v0": 10.0}, episodes=1, reps=200)
     crit = next(line for line in lines if line.startswith("| crit |")).split("|")
-    # task A: (1 + 1.5) / 4 = 0.625; task B: 0; mean over tasks 0.3125
-    assert crit[5].strip().startswith("0.31 [")
+    # task A: (1 + 1.5) / 4 = 0.625; task B: 0; Masked: 1; mean over the three tasks 0.5417
+    assert crit[5].strip().startswith("0.54 [") and crit[6].strip() == "3"
     # normalised: A 0.2, 0.3; B 0.1 -> the IQM of (0.1, 0.2, 0.3) trims nothing of three: 0.2
-    assert crit[4].strip().startswith("0.20 [")
+    assert crit[4].strip().startswith("0.20 [") and crit[2].strip() == "2" and crit[3].strip() == "3"
 
 
 def test_each_task_takes_the_first_vanilla_group_it_has():

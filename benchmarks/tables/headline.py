@@ -156,31 +156,39 @@ def table(rows: dict, baseline: str) -> list[str]:
 
 
 def aggregate(rows: dict, baseline: str, references: dict, episodes: int, reps: int) -> list[str]:
-    """Per variant, over the tasks it shares with vanilla and the reference: the IQM of the
-    normalised last-100 and the probability of improvement over vanilla."""
+    """Per variant: the IQM of the normalised last-100 over the tasks it shares with vanilla and
+    the reference, and the probability of improvement over vanilla over every task it shares
+    with vanilla (a task without a reference, as the masked ones, counts there too)."""
 
     def scores(env, group):
         return np.array([r["last100"] for (e, g, _), r in rows.items() if e == env and g == group])
 
     lines = [
-        "| variant | tasks | runs | IQM of normalised last-100 [95% CI] | P(beats vanilla) [95% CI] |",
-        "|---|---|---|---|---|",
+        "| variant | tasks with a reference | runs there | IQM of normalised last-100 [95% CI] | P(beats vanilla) [95% CI] | tasks with vanilla |",
+        "|---|---|---|---|---|---|",
     ]
-    shared = sorted({e for (e, _, _) in rows if e in references and len(scores(e, baseline))})
+    with_vanilla = sorted({e for (e, _, _) in rows if len(scores(e, baseline))})
+    shared = [e for e in with_vanilla if e in references]
     bounds = {env: (random_return(env, episodes), references[env]) for env in shared}  # (random, reference)
     for group in [baseline] + sorted({g for (_, g, _) in rows if g != baseline}):
-        tasks = [e for e in shared if len(scores(e, group))]
-        if not tasks:
+        compared = [e for e in with_vanilla if len(scores(e, group))]
+        if not compared:
             continue
-        norm = [(scores(env, group) - bounds[env][0]) / (bounds[env][1] - bounds[env][0]) for env in tasks]
-        iqm = report.stratified_bootstrap(norm, reps, seed=0)["IQM"]
         better = stats.probability_of_improvement(
-            [scores(e, group) for e in tasks], [scores(e, baseline) for e in tasks], reps
+            [scores(e, group) for e in compared], [scores(e, baseline) for e in compared], reps
         )
+        tasks = [e for e in shared if len(scores(e, group))]
+        if tasks:
+            norm = [(scores(env, group) - bounds[env][0]) / (bounds[env][1] - bounds[env][0]) for env in tasks]
+            iqm = report.stratified_bootstrap(norm, reps, seed=0)["IQM"]
+            iqm_cells = (
+                f"{len(tasks)} | {sum(map(len, norm))} | {iqm['estimate']:.2f} [{iqm['low']:.2f}, {iqm['high']:.2f}]"
+            )
+        else:
+            iqm_cells = "0 | 0 | -"
         lines.append(
-            f"| {group} | {len(tasks)} | {sum(map(len, norm))} "
-            f"| {iqm['estimate']:.2f} [{iqm['low']:.2f}, {iqm['high']:.2f}] "
-            f"| {better['estimate']:.2f} [{better['low']:.2f}, {better['high']:.2f}] |"
+            f"| {group} | {iqm_cells} "
+            f"| {better['estimate']:.2f} [{better['low']:.2f}, {better['high']:.2f}] | {len(compared)} |"
         )
     return lines
 
