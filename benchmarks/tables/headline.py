@@ -164,7 +164,8 @@ def aggregate(rows: dict, baseline: str, references: dict, episodes: int, reps: 
         return np.array([r["last100"] for (e, g, _), r in rows.items() if e == env and g == group])
 
     lines = [
-        "| variant | tasks with a reference | runs there | IQM of normalised last-100 [95% CI] | P(beats vanilla) [95% CI] | tasks with vanilla |",
+        "| variant | tasks with a reference | runs there | IQM of normalised last-100 [95% CI] "
+        "| P(beats vanilla) [95% CI] | tasks with vanilla |",
         "|---|---|---|---|---|---|",
     ]
     with_vanilla = sorted({e for (e, _, _) in rows if len(scores(e, baseline))})
