@@ -37,6 +37,7 @@ policy has
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib.util
 import json
@@ -178,11 +179,12 @@ class TrainingEvaluator:
             self.envs.close()
 
 
-def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False) -> dict:
-    """Play ``episodes`` deterministic episodes; write and return the eval.json record."""
-    run_dir = os.path.normpath(run_dir)
-    if episodes <= 0:
-        raise ValueError(f"--episodes must be > 0, got {episodes}")
+@contextlib.contextmanager
+def opened_run(run_dir: str, seed: int | None = None, capture_video: bool = False, algo: str | None = None):
+    """(config, checkpoint, evaluation env, policy) of a saved run, the env closed on exit: the
+    env with the run's settings and its observation statistics frozen, reset seed ``seed``
+    (default the run's seed + 10,000) in ``config["eval_seed"]``. ValueError if ``run_dir`` is
+    not a run directory, or not one of ``algo`` when given."""
     config_path = os.path.join(run_dir, "config.json")
     if not os.path.exists(config_path):
         raise ValueError(f"{run_dir}: no config.json (not a run directory?)")
@@ -190,16 +192,27 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
         config = json.load(f)
     if "algo" not in config:
         raise ValueError(f"{config_path} has no 'algo' key")
+    if algo is not None and config["algo"] != algo:
+        raise ValueError(f"{run_dir}: not a {algo.upper()} run (config.json's algo is {config['algo']!r})")
     module = import_algo(config["algo"])
     ckpt = load_agent_state(run_dir)
-    seed = (config.get("seed", 0) + 10_000) if seed is None else seed
-    envs = make_eval_env(config, saved_obs_rms(ckpt), seed, run_dir, capture_video)
+    config["eval_seed"] = (config.get("seed", 0) + 10_000) if seed is None else seed
+    envs = make_eval_env(config, saved_obs_rms(ckpt), config["eval_seed"], run_dir, capture_video)
     try:
-        policy = module.load_policy(ckpt, envs)
-        start, tally = time.time(), {}
-        returns, lengths = play(policy, envs, episodes, seed, tally)
+        yield config, ckpt, envs, module.load_policy(ckpt, envs)
     finally:
         envs.close()
+
+
+def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False) -> dict:
+    """Play ``episodes`` deterministic episodes; write and return the eval.json record."""
+    run_dir = os.path.normpath(run_dir)
+    if episodes <= 0:
+        raise ValueError(f"--episodes must be > 0, got {episodes}")
+    with opened_run(run_dir, seed, capture_video) as (config, ckpt, envs, policy):
+        seed = config["eval_seed"]
+        start, tally = time.time(), {}
+        returns, lengths = play(policy, envs, episodes, seed, tally)
     record = {
         "algo": config["algo"],
         "checkpoint": os.path.basename(ckpt["path"]),

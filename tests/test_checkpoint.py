@@ -19,7 +19,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cleancrit import checkpoint as ck
-from cleancrit.evaluate import evaluate, make_eval_env, play
+from cleancrit.evaluate import evaluate, make_eval_env, opened_run, play
 from cleancrit.evaluate import main as evaluate_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -314,6 +314,19 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
     os.remove(os.path.join(run_dir, "config.json"))
     with pytest.raises(SystemExit, match=r"^evaluate: error: .* no config.json \(not a run directory\?\)$"):
         evaluate_main([str(run_dir)])
+
+
+def test_opened_run_refuses_another_algo(finished_run, tmp_path):
+    """A PPO-only tool (the policy-step and memory-probe tables) asked to open a TD3 run says so."""
+    run_dir = shutil.copytree(finished_run, tmp_path / "run")
+    config = json.load(open(run_dir / "config.json"))
+    json.dump(config | {"algo": "td3"}, open(run_dir / "config.json", "w"))
+    with pytest.raises(ValueError, match=r"not a PPO run \(config.json's algo is 'td3'\)"):
+        with opened_run(str(run_dir), algo="ppo"):
+            pass
+    json.dump(config, open(run_dir / "config.json", "w"))
+    with opened_run(str(run_dir), algo="ppo") as (opened, _, _, policy):
+        assert opened["eval_seed"] == config["seed"] + 10_000 and hasattr(policy, "act")
 
 
 def test_play_tallies_the_return_by_its_terms():

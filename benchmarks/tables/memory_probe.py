@@ -34,10 +34,11 @@ import numpy as np
 import torch
 import tyro
 
+from cleancrit import evaluate
 from cleancrit.pomdp import MaskObservation
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from policy_step import measure_each, opened_ppo_run, record  # noqa: E402
+from policy_step import measure_each, record  # noqa: E402
 
 RIDGE = (1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 """Ridge weights tried (on standardised inputs)"""
@@ -113,7 +114,7 @@ def probe(observations, starts, hidden, with_memory, no_memory) -> dict[str, flo
 def measure(run_dir: str, args: Args) -> tuple[str, int, dict[str, float]]:
     """(run name, episodes begun in the record, probe) for one run directory; ValueError or
     OSError if it is not a PPO run on a masked task."""
-    with opened_ppo_run(run_dir, args.seed) as (_, envs, policy):
+    with evaluate.opened_run(run_dir, args.seed, algo="ppo") as (_, _, envs, policy):
         hidden_now = hidden_entries(envs.unwrapped.envs[0])
         observations, starts, _, hidden = record(policy, envs, args.steps, args.seed, read=hidden_now)
     agent = policy.agent

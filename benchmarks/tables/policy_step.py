@@ -15,9 +15,7 @@ the policy before and after (the std unchanged). The actions are recomputed as t
 replays them: chunks of --seq-len steps from the stored states.
 """
 
-import contextlib
 import dataclasses
-import json
 import os
 import sys
 
@@ -26,7 +24,6 @@ import torch
 import tyro
 
 from cleancrit import evaluate
-from cleancrit.checkpoint import saved_obs_rms
 
 ppo = evaluate.import_algo("ppo")
 
@@ -101,27 +98,10 @@ def group_steps(agent, args, observations, starts, states, seed: int) -> dict[st
     return out
 
 
-@contextlib.contextmanager
-def opened_ppo_run(run_dir: str, seed: int):
-    """(checkpoint, evaluation env, policy) of a saved PPO run, the env closed on exit:
-    cleancrit.evaluate's env with the run's settings and its observation statistics frozen.
-    ValueError or OSError if ``run_dir`` is not a PPO run."""
-    with open(os.path.join(run_dir, "config.json")) as f:
-        config = json.load(f)
-    if config.get("algo") != "ppo":
-        raise ValueError(f"not a PPO run (config.json's algo is {config.get('algo')!r})")
-    ckpt = evaluate.load_agent_state(run_dir)
-    envs = evaluate.make_eval_env(config, saved_obs_rms(ckpt), seed, run_dir, False)
-    try:
-        yield ckpt, envs, ppo.load_policy(ckpt, envs)
-    finally:
-        envs.close()
-
-
 def measure(run_dir: str, args: Args) -> tuple:
     """(run name, N, mean std, group_steps) for one run directory; ValueError or OSError if it
     is not a PPO run with a Gaussian policy."""
-    with opened_ppo_run(run_dir, args.seed) as (ckpt, envs, policy):
+    with evaluate.opened_run(run_dir, args.seed, algo="ppo") as (_, ckpt, envs, policy):
         agent = policy.agent
         if agent.discrete:
             raise ValueError("a discrete-action run (this table reads Gaussian policies)")
