@@ -40,8 +40,8 @@ class Args:
 
 def record(policy, envs, steps: int, seed: int, read=None):
     """``steps`` deterministic steps: observations [T, obs], starts [T], states before each step
-    [T, N]; with ``read`` (a function of nothing), a fourth array [T, ...] of what it returned
-    when each observation was returned (SAME_STEP autoreset: the reset's)."""
+    [T, N], and, with ``read`` (a function of nothing), an array [T, ...] of what it returned
+    when each observation was returned (SAME_STEP autoreset: the reset's); else None."""
     obs, _ = envs.reset(seed=seed)
     state, starts = policy.initial_state(1), torch.ones(1)
     observations, start_flags, states, reads = [], [], [], []
@@ -53,8 +53,8 @@ def record(policy, envs, steps: int, seed: int, read=None):
         action, state = policy.act(o, state, starts)
         obs, _, term, trunc, _ = envs.step(action)
         starts = torch.as_tensor(np.logical_or(term, trunc), dtype=torch.float32)
-    out = torch.stack(observations), torch.stack(start_flags), torch.stack(states)
-    return out if read is None else (*out, np.array(reads))
+    read_out = None if read is None else np.array(reads)
+    return torch.stack(observations), torch.stack(start_flags), torch.stack(states), read_out
 
 
 def group_steps(agent, args, observations, starts, states, seed: int) -> dict[str, float]:
@@ -106,7 +106,8 @@ def measure(run_dir: str, args: Args) -> tuple:
         if agent.discrete:
             raise ValueError("a discrete-action run (this table reads Gaussian policies)")
         run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
-        steps = group_steps(agent, run_args, *record(policy, envs, args.steps, args.seed), args.seed)
+        observations, starts, states, _ = record(policy, envs, args.steps, args.seed)
+        steps = group_steps(agent, run_args, observations, starts, states, args.seed)
     name = os.path.basename(os.path.normpath(run_dir))
     return name, run_args.hidden_size, agent.actor_logstd.exp().mean().item(), steps
 
