@@ -319,12 +319,12 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
 def test_opened_run_refuses_another_algo(finished_run, tmp_path):
     """A PPO-only tool (the policy-step and memory-probe tables) asked to open a TD3 run says so."""
     run_dir = shutil.copytree(finished_run, tmp_path / "run")
-    config = json.load(open(run_dir / "config.json"))
-    json.dump(config | {"algo": "td3"}, open(run_dir / "config.json", "w"))
+    config = json.loads((run_dir / "config.json").read_text())
+    (run_dir / "config.json").write_text(json.dumps(config | {"algo": "td3"}))
     with pytest.raises(ValueError, match=r"not a PPO run \(config.json's algo is 'td3'\)"):
         with opened_run(str(run_dir), algo="ppo"):
             pass
-    json.dump(config, open(run_dir / "config.json", "w"))
+    (run_dir / "config.json").write_text(json.dumps(config))
     with opened_run(str(run_dir), algo="ppo") as (opened, _, _, policy):
         assert opened["eval_seed"] == config["seed"] + 10_000 and hasattr(policy, "act")
 
