@@ -179,12 +179,18 @@ class TrainingEvaluator:
             self.envs.close()
 
 
+def eval_seed(config: dict, seed: int | None = None) -> int:
+    """The evaluation env's reset seed: ``seed``, or the run's training seed + 10,000, so that
+    evaluation episodes start from states the training envs were not seeded with."""
+    return (config.get("seed", 0) + 10_000) if seed is None else seed
+
+
 @contextlib.contextmanager
 def opened_run(run_dir: str, seed: int | None = None, capture_video: bool = False, algo: str | None = None):
     """(config, checkpoint, evaluation env, policy) of a saved run, the env closed on exit: the
-    env with the run's settings and its observation statistics frozen, reset seed ``seed``
-    (default the run's seed + 10,000) in ``config["eval_seed"]``. ValueError if ``run_dir`` is
-    not a run directory, or not one of ``algo`` when given."""
+    env with the run's settings and its observation statistics frozen, reset with
+    :func:`eval_seed`. ValueError if ``run_dir`` is not a run directory, or not one of ``algo``
+    when given."""
     config_path = os.path.join(run_dir, "config.json")
     if not os.path.exists(config_path):
         raise ValueError(f"{run_dir}: no config.json (not a run directory?)")
@@ -196,8 +202,7 @@ def opened_run(run_dir: str, seed: int | None = None, capture_video: bool = Fals
         raise ValueError(f"{run_dir}: not a {algo.upper()} run (config.json's algo is {config['algo']!r})")
     module = import_algo(config["algo"])
     ckpt = load_agent_state(run_dir)
-    config["eval_seed"] = (config.get("seed", 0) + 10_000) if seed is None else seed
-    envs = make_eval_env(config, saved_obs_rms(ckpt), config["eval_seed"], run_dir, capture_video)
+    envs = make_eval_env(config, saved_obs_rms(ckpt), eval_seed(config, seed), run_dir, capture_video)
     try:
         yield config, ckpt, envs, module.load_policy(ckpt, envs)
     finally:
@@ -210,7 +215,7 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
     if episodes <= 0:
         raise ValueError(f"--episodes must be > 0, got {episodes}")
     with opened_run(run_dir, seed, capture_video) as (config, ckpt, envs, policy):
-        seed = config["eval_seed"]
+        seed = eval_seed(config, seed)
         start, tally = time.time(), {}
         returns, lengths = play(policy, envs, episodes, seed, tally)
     record = {

@@ -19,7 +19,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from cleancrit import checkpoint as ck
-from cleancrit.evaluate import evaluate, make_eval_env, opened_run, play
+from cleancrit.evaluate import eval_seed, evaluate, make_eval_env, opened_run, play
 from cleancrit.evaluate import main as evaluate_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -306,6 +306,7 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     record = json.load(open(os.path.join(run_dir, "eval.json")))
     assert record["algo"] == "ppo" and record["global_step"] == TOTAL and record["episodes"] == 3
+    assert record["seed"] == json.load(open(os.path.join(run_dir, "config.json")))["seed"] + 10_000
     assert len(record["returns"]) == 3 and record["mean_return"] == pytest.approx(np.mean(record["returns"]))
     assert f"+- {record['std_return']:.2f} over 3 deterministic episodes" in res.stdout
     assert "episodes terminated before the time limit" in res.stdout and record["terminated"] <= 3
@@ -326,7 +327,8 @@ def test_opened_run_refuses_another_algo(finished_run, tmp_path):
             pass
     (run_dir / "config.json").write_text(json.dumps(config))
     with opened_run(str(run_dir), algo="ppo") as (opened, _, _, policy):
-        assert opened["eval_seed"] == config["seed"] + 10_000 and hasattr(policy, "act")
+        assert opened == config and hasattr(policy, "act")
+    assert eval_seed(config) == config["seed"] + 10_000 and eval_seed(config, 7) == 7
 
 
 def test_play_tallies_the_return_by_its_terms():
