@@ -6,6 +6,7 @@ import glob
 import importlib.util
 import json
 import os
+import pathlib
 import re
 import shutil
 import signal
@@ -57,6 +58,10 @@ def the_run(cwd):
     return run_dir
 
 
+def read_json(run_dir, name):
+    return json.loads(pathlib.Path(run_dir, name).read_text())
+
+
 def scalars(run_dir, tag, purge=True):
     ea = EventAccumulator(run_dir, purge_orphaned_data=purge)
     ea.Reload()
@@ -67,7 +72,7 @@ def assert_finished_unbroken(run_dir):
     """Final checkpoint at the total, done.json, and one series per tag: every update's step
     exactly once, and the annealed learning rate where an uninterrupted run has it."""
     assert ck.load_checkpoint(run_dir)["global_step"] == TOTAL
-    assert json.load(open(os.path.join(run_dir, "done.json")))["global_step"] == TOTAL
+    assert read_json(run_dir, "done.json")["global_step"] == TOTAL
     for tag in ("losses/value_loss", "losses/policy_loss", "charts/SPS"):
         assert [s for s, _ in scalars(run_dir, tag)] == ALL_STEPS, tag
     lr = [v for _, v in scalars(run_dir, "charts/learning_rate")]
@@ -75,7 +80,7 @@ def assert_finished_unbroken(run_dir):
     np.testing.assert_allclose(lr, expected, rtol=1e-5)
     train_time = [v for _, v in scalars(run_dir, "charts/train_time_s")]  # the sessions add up
     assert len(train_time) == len(ALL_STEPS) and np.all(np.diff(train_time) >= 0), train_time
-    assert 0 < train_time[-1] <= json.load(open(os.path.join(run_dir, "done.json")))["wall_time_s"]
+    assert 0 < train_time[-1] <= read_json(run_dir, "done.json")["wall_time_s"]
 
 
 def resume(run_dir, cwd, *extra):
@@ -159,10 +164,10 @@ def test_sigkill_then_resume(tmp_path):
 
 def test_sigterm_checkpoints_and_says_how_to_resume(tmp_path):
     proc = start([*TINY, "--checkpoint-every", "0"], tmp_path)  # checkpoints only on the stop
-    wait_until(lambda: "\nstep" in "\n" + open(tmp_path / "out.txt").read(), proc, "the first update")
+    wait_until(lambda: "\nstep" in "\n" + (tmp_path / "out.txt").read_text(), proc, "the first update")
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=60) == 128 + signal.SIGTERM
-    err = open(tmp_path / "err.txt").read()
+    err = (tmp_path / "err.txt").read_text()
     assert "Traceback" not in err, err
     match = re.search(r"SIGTERM: checkpoint saved at step (\d+) in \S+; resume with: python \S+ --resume (\S+)", err)
     assert match, err
@@ -255,7 +260,7 @@ def test_bad_input_one_line_before_training(tmp_path, monkeypatch, capsys, bad, 
     os.makedirs("EMPTY")
     os.makedirs("CORRUPT")
     for name in ("checkpoint.pt", "checkpoint.prev.pt"):
-        open(f"CORRUPT/{name}", "wb").write(b"not a checkpoint")
+        pathlib.Path("CORRUPT", name).write_bytes(b"not a checkpoint")
     _fake_run("TD3", algo="td3")
     _fake_run("OK", hidden_size=16)
     ppo = _load_ppo()
@@ -304,9 +309,9 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
         env=ENV,
     )
     assert res.returncode == 0, res.stderr[-3000:]
-    record = json.load(open(os.path.join(run_dir, "eval.json")))
+    record = read_json(run_dir, "eval.json")
     assert record["algo"] == "ppo" and record["global_step"] == TOTAL and record["episodes"] == 3
-    assert record["seed"] == json.load(open(os.path.join(run_dir, "config.json")))["seed"] + 10_000
+    assert record["seed"] == read_json(run_dir, "config.json")["seed"] + 10_000
     assert len(record["returns"]) == 3 and record["mean_return"] == pytest.approx(np.mean(record["returns"]))
     assert f"+- {record['std_return']:.2f} over 3 deterministic episodes" in res.stdout
     assert "episodes terminated before the time limit" in res.stdout and record["terminated"] <= 3
