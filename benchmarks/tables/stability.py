@@ -1,21 +1,36 @@
 """Does a run that has learned stay learned? The off-policy stability check on InvertedPendulum.
 
-    python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_vanilla_fig8__*"
+    python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_vanilla_fig8__*" [--record]
 
 Per run, over the mean of the last `window` training episodes at each episode end: the first step
 at which it reaches `high`, its lowest value after that, and the longest stretch after that (in
 env steps, from the first episode end below `low` to the next one at or above it, or to the run's
 last step) spent below `low`. A run fails the check when that stretch is longer than `long`.
+Also Fig. 8's statistic, the mean-`window` at 50% of the configured length, and the final one.
+
+``--record`` appends the finished runs that benchmarks/recorded_offpolicy.csv lacks; its rows
+whose run name matches the pattern stand in for run directories no longer on disk.
 """
 
 import dataclasses
+import fnmatch
 import glob
+import math
 import os
+import sys
 
 import numpy as np
 import tyro
 
 from cleancrit import report, stats
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from baselines import read_recorded, record_new  # noqa: E402
+from seed_intervals import cpu_name  # noqa: E402
+
+FIELDS = ("env_id", "exp_name", "seed", "last_step", "learned_at", "lowest_after", "longest_below", "half", "final")
+FIELDS += ("train_s", "cpu")
+RECORDED = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "recorded_offpolicy.csv"))
 
 
 @dataclasses.dataclass
@@ -30,6 +45,10 @@ class Args:
     """env steps below `low` that make a collapse more than a dip"""
     window: int = 20
     """episodes in the rolling mean"""
+    record: bool = False
+    """append the finished runs that `recorded` lacks"""
+    recorded: str = RECORDED
+    """the CSV of recorded runs"""
 
 
 def collapse(steps, returns, last_step: int, high: float, low: float, window: int) -> dict:
@@ -51,26 +70,68 @@ def collapse(steps, returns, last_step: int, high: float, low: float, window: in
     return {"learned_at": int(steps[hit]), "lowest_after": float(rolling[hit:].min()), "longest_below": int(longest)}
 
 
+def figures(run: report.Run, args: Args) -> dict:
+    """One row of the CSV: the collapse check, the return at 50% and at the end, the training time."""
+    series = run.scalars[report.RETURN_TAG]
+    c = collapse(series.steps, series.values, run.last_step, args.high, args.low, args.window)
+    half = report.run_return(run, 0.5 * report.nominal_length(run), args.window)
+    return {
+        "env_id": run.env_id,
+        "exp_name": run.exp_name,
+        "seed": run.seed,
+        "last_step": run.last_step,
+        **c,
+        "half": half,
+        "final": report.run_return(run, run.last_step, args.window),
+        "train_s": run.training_seconds(),
+        "cpu": cpu_name(),
+    }
+
+
+def run_key(row: dict) -> str:
+    """The run's name without its start time: ``{env}__{exp_name}__{seed}`` (env's / as -)."""
+    return f"{row['env_id'].replace('/', '-')}__{row['exp_name']}__{int(row['seed'])}"
+
+
+def cell(value) -> str:
+    known = value is not None and not (isinstance(value, float) and math.isnan(value))
+    return f"{value:.0f}" if known else ""
+
+
 def main(args: Args) -> int:
-    print(
-        f"| run | steps | first mean-{args.window} >= {args.high:g} | lowest after | longest below {args.low:g} "
-        f"(steps) | holds (< {args.long} steps below) |\n|-|-|-|-|-|-|"
-    )
-    failed = 0
+    on_disk, finished = {}, {}
     for path in sorted(glob.glob(args.pattern)):
         run = report.load_run(path) if os.path.isdir(path) else None
         if run is None or report.RETURN_TAG not in run.scalars:
             continue
-        series = run.scalars[report.RETURN_TAG]
-        c = collapse(series.steps, series.values, run.last_step, args.high, args.low, args.window)
-        if c["learned_at"] is None:
-            print(f"| {run.name} | {run.last_step} | never | | | |")
+        row = figures(run, args)
+        on_disk[run_key(row)] = row
+        if run.finished:
+            finished[run_key(row)] = row
+    recorded = {run_key(r): r for r in read_recorded(args.recorded)}
+    if args.record:
+        record_new(args.recorded, FIELDS, finished, recorded)
+    name_glob = os.path.basename(args.pattern)
+    rows = dict(on_disk)
+    for key, row in recorded.items():  # a run on disk replaces its row
+        if key not in rows and fnmatch.fnmatch(key + "__0", name_glob):
+            rows[key] = {**row, "learned_at": None if math.isnan(row["learned_at"]) else row["learned_at"]}
+    print(
+        f"| run | steps | first mean-{args.window} >= {args.high:g} | lowest after | longest below {args.low:g} "
+        f"(steps) | holds (< {args.long} steps below) | mean-{args.window} at 50% | final |\n|-|-|-|-|-|-|-|-|"
+    )
+    failed = 0
+    for key, row in sorted(rows.items()):
+        source = "" if key in on_disk else " (recorded)"
+        returns = f"{cell(row['half'])} | {cell(row['final'])}"
+        if row["learned_at"] is None:
+            print(f"| {key}{source} | {row['last_step']:.0f} | never | | | | {returns} |")
             continue
-        holds = c["longest_below"] < args.long
+        holds = row["longest_below"] < args.long
         failed += not holds
         print(
-            f"| {run.name} | {run.last_step} | {c['learned_at']} | {c['lowest_after']:.0f} | "
-            f"{c['longest_below']} | {'yes' if holds else 'NO'} |"
+            f"| {key}{source} | {row['last_step']:.0f} | {row['learned_at']:.0f} | {row['lowest_after']:.0f} | "
+            f"{row['longest_below']:.0f} | {'yes' if holds else 'NO'} | {returns} |"
         )
     return 1 if failed else 0
 
