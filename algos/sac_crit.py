@@ -40,7 +40,7 @@ from cleancrit import cli, diagnostics
 from cleancrit.envs import reached_obs, training_envs
 from cleancrit.evaluate import TrainingEvaluator
 from cleancrit.plots import log_motif_scatter
-from cleancrit.recurrent import actor_window, core_starts, next_states, step_from, trusted_steps, unroll
+from cleancrit.recurrent import actor_window, adam, core_starts, next_states, step_from, trusted_steps, unroll
 from cleancrit.replay import SequenceReplayBuffer
 from cleancrit.run import Run, check_finite
 
@@ -86,6 +86,9 @@ class Args:
     """Adam learning rate of the actor"""
     q_lr: float = 1e-3
     """Adam learning rate of the critics and of the entropy coefficient"""
+    recurrent_lr_scale: float = 1.0
+    """the learning rate of the cores' recurrent weights W (actor's and critics', and the
+    regularizer's on the actor's W), as a multiple of their optimiser's"""
     num_envs: int = 1
     """parallel environments"""
     buffer_size: int = 1_000_000
@@ -190,7 +193,7 @@ def parse_args() -> tuple[Args, dict | None]:
 def validate(args: Args) -> None:
     """One clear message for settings that cannot run, before anything is built."""
     positive = tuple(
-        "total_timesteps policy_lr q_lr alpha num_envs buffer_size batch_size seq_len train_every "
+        "total_timesteps recurrent_lr_scale policy_lr q_lr alpha num_envs buffer_size batch_size seq_len train_every "
         "policy_frequency hidden_size q_hidden_size dt log_every diag_every threads critic_hidden_size "
         "max_episode_steps eval_episodes".split()
     )
@@ -339,9 +342,8 @@ def train(args: Args, resume: dict | None = None):
     actor = Actor(in_dim, act_space, args).to(device)
     qf1, qf2 = Critic(in_dim, act_dim, args).to(device), Critic(in_dim, act_dim, args).to(device)
     qf1_target, qf2_target = (copy.deepcopy(m).requires_grad_(False) for m in (qf1, qf2))
-    q_optimizer = torch.optim.Adam(list(qf1.parameters()) + list(qf2.parameters()), lr=args.q_lr, foreach=True)
-    actor_params = [p for p in actor.parameters() if p.requires_grad]
-    actor_optimizer = torch.optim.Adam(actor_params, lr=args.policy_lr, foreach=True)
+    q_optimizer = adam([qf1, qf2], args.q_lr, args.recurrent_lr_scale)
+    actor_optimizer = adam([actor], args.policy_lr, args.recurrent_lr_scale)
     target_entropy = -float(act_dim)
     log_alpha = torch.tensor(math.log(args.alpha), device=device, requires_grad=args.autotune)
     alpha_optimizer = torch.optim.Adam([log_alpha], lr=args.q_lr) if args.autotune else None
@@ -352,7 +354,9 @@ def train(args: Args, resume: dict | None = None):
     nets = dict(actor=actor, qf1=qf1, qf2=qf2, qf1_target=qf1_target, qf2_target=qf2_target)
     optimizers = dict(q=q_optimizer, actor=actor_optimizer) | (dict(alpha=alpha_optimizer) if args.autotune else {})
     # Algorithm 1 on the actor's core: L_actor + lambda_motif L_motif + lambda_crit L_crit
-    regularizer = crit_core.Regularizer(actor.core.W, args.reg, lr=args.policy_lr, dt=args.dt, cell=args.cell)
+    regularizer = crit_core.Regularizer(
+        actor.core.W, args.reg, lr=args.policy_lr * args.recurrent_lr_scale, dt=args.dt, cell=args.cell
+    )
     if regularizer.optimizer:
         optimizers["reg"] = regularizer.optimizer
     warmup_rng = np.random.default_rng(args.seed)  # the random actions before learning starts

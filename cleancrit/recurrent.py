@@ -86,3 +86,18 @@ def actor_window(batch: dict, starts: torch.Tensor) -> tuple[torch.Tensor, torch
     if "actor_state" in batch:
         return batch["start"], batch["actor_state"][0]
     return starts, None
+
+
+def adam(modules, lr: float, recurrent_lr_scale: float = 1.0) -> torch.optim.Adam:
+    """Adam over the trainable parameters of ``modules``; their cores' recurrent weights W
+    (``weight_hh``) at ``lr * recurrent_lr_scale`` in a group of their own unless the scale is 1.
+    Authors of recurrent off-policy agents train the recurrent weights far slower than the heads."""
+    params = [p for m in modules for p in m.parameters() if p.requires_grad]
+    if recurrent_lr_scale == 1.0:
+        return torch.optim.Adam(params, lr=lr, foreach=True)
+    recurrent = {id(p) for m in modules for n, p in m.named_parameters() if p.requires_grad and n.endswith("weight_hh")}
+    groups = [
+        {"params": [p for p in params if id(p) not in recurrent]},
+        {"params": [p for p in params if id(p) in recurrent], "lr": lr * recurrent_lr_scale},
+    ]
+    return torch.optim.Adam([g for g in groups if g["params"]], lr=lr, foreach=True)
