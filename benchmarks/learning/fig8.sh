@@ -8,7 +8,7 @@
 #
 #   bash benchmarks/learning/fig8.sh [ALGOS] [SEEDS]          # default "vpg ddpg td3 sac" 1-5
 #   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__vpg_*_fig8*" --out report/fig8_vpg
-#   python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_*_fig8*"   # and sac_, ddpg_
+#   python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_*_fig8*" --record   # and sac_, ddpg_
 #
 # Exp names: <algo>_<variant>_fig8, the 0.01 dose <algo>_motif+criticality_fig8_d0.01.
 set -euo pipefail
