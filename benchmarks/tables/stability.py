@@ -28,8 +28,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from baselines import read_recorded, record_new  # noqa: E402
 from seed_intervals import cpu_name  # noqa: E402
 
-FIELDS = ("env_id", "exp_name", "seed", "last_step", "learned_at", "lowest_after", "longest_below", "half", "final")
-FIELDS += ("train_s", "cpu")
+FIELDS = tuple("env_id exp_name seed last_step learned_at lowest_after longest_below half final train_s cpu".split())
 RECORDED = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "recorded_offpolicy.csv"))
 
 
