@@ -184,10 +184,14 @@ PRESETS = {
 }
 
 
+ADDED_SETTINGS = {"recurrent_lr_scale": 1.0}
+"""Settings newer than some saved runs, with the value those runs trained with."""
+
+
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return cli.parse_cli(Args, "sac", MAY_CHANGE_ON_RESUME, PRESETS)
+    return cli.parse_cli(Args, "sac", MAY_CHANGE_ON_RESUME, PRESETS, ADDED_SETTINGS)
 
 
 def validate(args: Args) -> None:
