@@ -95,7 +95,7 @@ def adam(modules, lr: float, recurrent_lr_scale: float = 1.0) -> torch.optim.Ada
     params = [p for m in modules for p in m.parameters() if p.requires_grad]
     if recurrent_lr_scale == 1.0:
         return torch.optim.Adam(params, lr=lr, foreach=True)
-    recurrent = {id(p) for m in modules for n, p in m.named_parameters() if p.requires_grad and n.endswith("weight_hh")}
+    recurrent = {id(p) for m in modules for n, p in m.named_parameters() if n.endswith("weight_hh")}
     groups = [
         {"params": [p for p in params if id(p) not in recurrent]},
         {"params": [p for p in params if id(p) in recurrent], "lr": lr * recurrent_lr_scale},

@@ -23,6 +23,7 @@ import numpy as np
 import tyro
 
 from cleancrit import report, stats
+from cleancrit.sweep import safe_env
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from baselines import read_recorded, record_new  # noqa: E402
@@ -88,13 +89,17 @@ def figures(run: report.Run, args: Args) -> dict:
 
 
 def run_key(row: dict) -> str:
-    """The run's name without its start time: ``{env}__{exp_name}__{seed}`` (env's / as -)."""
-    return f"{row['env_id'].replace('/', '-')}__{row['exp_name']}__{int(row['seed'])}"
+    """The run's name without its start time, as cleancrit.sweep keys runs."""
+    return f"{safe_env(row['env_id'])}__{row['exp_name']}__{int(row['seed'])}"
+
+
+def known(value) -> bool:
+    """Not missing: a run's row has None where the CSV's reads back NaN (a blank cell)."""
+    return value is not None and not math.isnan(value)
 
 
 def cell(value) -> str:
-    known = value is not None and not (isinstance(value, float) and math.isnan(value))
-    return f"{value:.0f}" if known else ""
+    return f"{value:.0f}" if known(value) else ""
 
 
 def main(args: Args) -> int:
@@ -114,7 +119,7 @@ def main(args: Args) -> int:
     rows = dict(on_disk)
     for key, row in recorded.items():  # a run on disk replaces its row
         if key not in rows and fnmatch.fnmatch(key + "__0", name_glob):
-            rows[key] = {**row, "learned_at": None if math.isnan(row["learned_at"]) else row["learned_at"]}
+            rows[key] = row
     print(
         f"| run | steps | first mean-{args.window} >= {args.high:g} | lowest after | longest below {args.low:g} "
         f"(steps) | holds (< {args.long} steps below) | mean-{args.window} at 50% | final |\n|-|-|-|-|-|-|-|-|"
@@ -123,7 +128,7 @@ def main(args: Args) -> int:
     for key, row in sorted(rows.items()):
         source = "" if key in on_disk else " (recorded)"
         returns = f"{cell(row['half'])} | {cell(row['final'])}"
-        if row["learned_at"] is None:
+        if not known(row["learned_at"]):
             print(f"| {key}{source} | {row['last_step']:.0f} | never | | | | {returns} |")
             continue
         holds = row["longest_below"] < args.long
