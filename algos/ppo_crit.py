@@ -178,14 +178,10 @@ PRESETS = {
 }
 
 
-ADDED_SETTINGS = {"recurrent_lr_scale": 1.0, "head_lr_scale": 1.0, "readout": "state"}
-"""Settings newer than some saved runs, with the value those runs trained with."""
-
-
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return cli.parse_cli(Args, "ppo", MAY_CHANGE_ON_RESUME, PRESETS, ADDED_SETTINGS)
+    return cli.parse_cli(Args, "ppo", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
@@ -393,7 +389,7 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
-    args = cli.args_from_dict(Args, ADDED_SETTINGS | checkpoint["args"])
+    args = cli.args_from_dict(Args, cli.saved_settings("ppo", checkpoint["args"]))
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
     agent.load_state_dict(checkpoint["models"]["agent"])
     return Policy(agent.eval(), args)

@@ -182,14 +182,10 @@ PRESETS = {
 }
 
 
-ADDED_SETTINGS = {"recurrent_lr_scale": 1.0}
-"""Settings newer than some saved runs, with the value those runs trained with."""
-
-
 def parse_args() -> tuple[Args, dict | None]:
     """The flags, and the checkpoint to resume from (None for a new run). On --resume the saved
     settings are the defaults and explicit flags may only change MAY_CHANGE_ON_RESUME."""
-    return cli.parse_cli(Args, "td3", MAY_CHANGE_ON_RESUME, PRESETS, ADDED_SETTINGS)
+    return cli.parse_cli(Args, "td3", MAY_CHANGE_ON_RESUME, PRESETS)
 
 
 def validate(args: Args) -> None:
@@ -298,7 +294,7 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the actor of a checkpoint (or model.pt), on the CPU."""
-    args = cli.args_from_dict(Args, checkpoint["args"])
+    args = cli.args_from_dict(Args, cli.saved_settings("td3", checkpoint["args"]))
     act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
     in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
     actor = Actor(in_dim, act_space, args)

@@ -329,7 +329,7 @@ class Policy:
 
 def load_policy(checkpoint: dict, envs) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
-    args = cli.args_from_dict(Args, checkpoint["args"])
+    args = cli.args_from_dict(Args, cli.saved_settings("vpg", checkpoint["args"]))
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
     agent.load_state_dict(checkpoint["models"]["agent"])
     return Policy(agent.eval(), args)

@@ -18,6 +18,21 @@ import numpy as np
 import crit_core
 from cleancrit.checkpoint import load_checkpoint
 
+ADDED_SETTINGS = {
+    "ppo": {"recurrent_lr_scale": 1.0, "head_lr_scale": 1.0, "readout": "state"},
+    "ddpg": {"recurrent_lr_scale": 1.0},
+    "td3": {"recurrent_lr_scale": 1.0},
+    "sac": {"recurrent_lr_scale": 1.0},
+}
+"""Per algorithm, the settings newer than some saved runs, with the value those runs trained
+with: a resumed or loaded run without one gets it (``saved_settings``), and cleancrit.report
+compares configs with it filled in."""
+
+
+def saved_settings(algo: str, saved: dict) -> dict:
+    """A run's saved settings with the ones it predates (``ADDED_SETTINGS``) filled in."""
+    return ADDED_SETTINGS.get(algo, {}) | saved
+
 
 def args_from_dict(cls, data: dict):
     """``cls()`` (a dataclass with defaults) updated from a saved ``dataclasses.asdict``;
@@ -56,11 +71,11 @@ def check_same_config(saved: dict, current: dict, may_change: Iterable[str] = ()
         )
 
 
-def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None = None, added: dict | None = None):
+def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None = None):
     """``tyro.cli(Args)`` with the recipe's ``--resume`` and, when ``presets`` is given,
     ``--preset NAME`` (its values become the defaults, explicit flags still override them).
-    ``added``: settings newer than some saved runs, with the value those runs had (a run saved
-    without the setting resumes with it). Returns ``(args, checkpoint)``, the checkpoint None
+    A run saved before a setting existed resumes with the value it trained with
+    (``ADDED_SETTINGS``). Returns ``(args, checkpoint)``, the checkpoint None
     for a new run; ValueError with one line for an unknown preset, a missing/corrupt/other-algo
     run directory or a changed setting."""
     import tyro  # only the scripts need it
@@ -68,7 +83,7 @@ def parse_cli(Args, algo: str, may_change: Iterable[str], presets: dict | None =
     args = tyro.cli(Args)
     if args.resume:
         ckpt = load_checkpoint(args.resume, algo=algo)
-        ckpt["args"] = (added or {}) | ckpt["args"]
+        ckpt["args"] = saved_settings(algo, ckpt["args"])
         args = tyro.cli(Args, default=args_from_dict(Args, ckpt["args"] | {"resume": args.resume}))
         check_same_config(ckpt["args"], dataclasses.asdict(args), may_change)
         return args, ckpt

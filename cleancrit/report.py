@@ -60,7 +60,7 @@ import tyro
 from matplotlib.ticker import EngFormatter
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from cleancrit import stats
+from cleancrit import cli, stats
 from cleancrit.dose import dose_section
 from cleancrit.plots import plt
 from cleancrit.sweep import VARIANT_FLAGS
@@ -846,7 +846,8 @@ def uneven_notes(groups: list[Group], args: Args, notes: list[str]) -> None:
                 f"{who}: runs of different lengths ({lengths[0]:,} to {lengths[-1]:,} steps); final "
                 "returns are each run's own last step, curves past the shortest use fewer seeds"
             )
-        configs = [r.config for r in g.runs if r.config]
+        # a run saved before a setting existed trained with its ADDED_SETTINGS value
+        configs = [cli.saved_settings(r.algo, r.config) for r in g.runs if r.config]
         differing = (
             sorted(
                 k

@@ -182,6 +182,23 @@ def test_eval_return_tag(tmp_path):
     assert group["final_return"]["mean"] == 5.0
 
 
+def test_a_setting_newer_than_a_run_counts_as_the_value_it_trained_with(known_runs, tmp_path):
+    # seed 1 predates --recurrent-lr-scale (trained at 1.0, cli.ADDED_SETTINGS); seed 2 has it at 1.0,
+    # seed 3 of another exp at 0.1: only that group's configs differ
+    for name, config in (
+        ("Env-v0__td3_vanilla__1__1", {}),
+        ("Env-v0__td3_vanilla__2__1", {"recurrent_lr_scale": 1.0}),
+        ("Env-v0__td3_slow__1__1", {}),
+        ("Env-v0__td3_slow__2__1", {"recurrent_lr_scale": 0.1}),
+    ):
+        write_run(known_runs, name, [(10, 1.0)], config={"algo": "td3"} | config)
+    out = tmp_path / "report"
+    assert report.main(report.Args(runs_dir=known_runs, out=str(out), window=2, bootstrap_reps=50)) == 0
+    md = (out / "report.md").read_text()
+    assert "td3 Env-v0 vanilla: the seeds' configs differ" not in md
+    assert "td3 Env-v0 slow: the seeds' configs differ (recurrent_lr_scale: 0.1, 1.0)" in md
+
+
 def test_uneven_runs_are_stated(known_runs, tmp_path):
     steps = (100, 300, 500)
     write_run(known_runs, "Env-v0__ppo_motif__1__1", zip(steps, (1, 2, 3)), done=False, end=500)  # stopped

@@ -105,7 +105,7 @@ def measure(run_dir: str, args: Args) -> tuple:
         agent = policy.agent
         if agent.discrete:
             raise ValueError("a discrete-action run (this table reads Gaussian policies)")
-        run_args = ppo.cli.args_from_dict(ppo.Args, ppo.ADDED_SETTINGS | ckpt["args"])
+        run_args = ppo.cli.args_from_dict(ppo.Args, ppo.cli.saved_settings("ppo", ckpt["args"]))
         observations, starts, states, _ = record(policy, envs, args.steps, args.seed)
         steps = group_steps(agent, run_args, observations, starts, states, args.seed)
     name = os.path.basename(os.path.normpath(run_dir))
