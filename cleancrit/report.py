@@ -33,7 +33,8 @@ Definitions (also written into report.md):
   return at 50%      return at step halfway * total_timesteps (the run's configured length)
   percent change     (mean_variant - mean_vanilla) / |mean_vanilla| * 100, means over seeds,
                      against the vanilla group of the same algorithm and env (the paper's
-                     "convergence rate" improvement when taken at 50% of training)
+                     "convergence rate" improvement when taken at 50% of training), with
+                     Welch's 95% interval of the difference in percent of |mean_vanilla|
   threshold          the lower of the two converged scores: min(mean final return of the
                      variant, mean final return of vanilla)
   steps / seconds to threshold   first step at which a run's return reaches the threshold, and
@@ -409,8 +410,22 @@ def percent_change(value: float | None, reference: float | None) -> float | None
     return (value - reference) / abs(reference) * 100.0
 
 
-def fmt_pct(pct: float | None) -> str:
-    return "n/a" if pct is None else f"{pct:+.1f}%"
+def change_against(stat: dict, vanilla: dict) -> tuple[float | None, float | None]:
+    """The percent change of a group's mean against vanilla's, and the half-width of its 95%
+    interval: Welch's interval of the difference of the means, in percent of |vanilla's mean|
+    (None below two seeds a side)."""
+    pct = percent_change(stat["mean"], vanilla["mean"])
+    if pct is None:
+        return None, None
+    half = stats.welch_half_width(stat["std"], stat["n"], vanilla["std"], vanilla["n"])
+    return pct, None if math.isnan(half) else half / abs(vanilla["mean"]) * 100.0
+
+
+def fmt_pct(pct: float | None, half: float | None = None) -> str:
+    """'+12.3%', with its 95% interval '+12.3% [-4.0, +28.6]' when ``half`` is given."""
+    if pct is None:
+        return "n/a"
+    return f"{pct:+.1f}%" if half is None else f"{pct:+.1f}% [{pct - half:+.1f}, {pct + half:+.1f}]"
 
 
 def iqm(scores: np.ndarray, axis=None):
@@ -520,12 +535,10 @@ def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:
         reference = vanilla_of(groups, g, args.baseline) if g.variant != "vanilla" else None
         row["vanilla"] = reference.exp_name if reference else None
         ref_row = next((r for r in rows if r["_group"] is reference), None)
-        row["final_change_pct"] = (
-            percent_change(row["final_return"]["mean"], ref_row["final_return"]["mean"]) if ref_row else None
-        )
-        row["halfway_change_pct"] = (
-            percent_change(row["return_at_halfway"]["mean"], ref_row["return_at_halfway"]["mean"]) if ref_row else None
-        )
+        for stat, key in (("final_return", "final_change"), ("return_at_halfway", "halfway_change")):
+            row[f"{key}_pct"], row[f"{key}_ci95_pct"] = (
+                change_against(row[stat], ref_row[stat]) if ref_row else (None, None)
+            )
         if g.variant != "vanilla" and reference is None:
             notes.append(
                 f"{g.algo} {g.env_id} {g.label}: no (unique) vanilla group to compare with; "
@@ -803,7 +816,9 @@ DEFINITIONS = """\
   `n=k/m` when only k of the group's m seeds have the value.
 - **change vs vanilla**: (mean of the variant - mean of vanilla) / |mean of vanilla| x 100,
   both means over seeds, vanilla of the same algorithm and env. At {pct:g}% of training this
-  is the paper's "convergence rate" improvement (Section 5.3).
+  is the paper's "convergence rate" improvement (Section 5.3). In brackets, its 95% interval:
+  Welch's t-interval of the difference of the two means, in percent of |mean of vanilla|
+  (with two or more seeds on each side).
 - **threshold** (Table 1): the lower of the two converged scores, min(mean final return of the
   variant, mean final return of vanilla). **Steps / seconds to threshold**: the first step at
   which a run's return reaches the threshold, and the training time to that point
@@ -884,8 +899,10 @@ def returns_section(numbers: dict, pct: float) -> list[str]:
     for row in numbers["groups"]:
         body.append(
             f"| {row['algo']} | {row['env_id']} | {row['label']} | {len(row['seeds'])} ({row['finished']}) | "
-            f"{fmt(row['steps'], 0)} | {fmt(row['final_return'])} | {fmt_pct(row['final_change_pct'])} | "
-            f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | {fmt_pct(row['halfway_change_pct'])} | "
+            f"{fmt(row['steps'], 0)} | {fmt(row['final_return'])} | "
+            f"{fmt_pct(row['final_change_pct'], row['final_change_ci95_pct'])} | "
+            f"{fmt(row['return_at_halfway'], of=len(row['seeds']))} | "
+            f"{fmt_pct(row['halfway_change_pct'], row['halfway_change_ci95_pct'])} | "
             f"{fmt(row['training_time_s'], 0)} |"
         )
     return body

@@ -2,6 +2,7 @@
 
     from cleancrit import stats
     stats.t_interval([52e3, 47e3, 61e3])          # (mean, half-width of the 95% t-interval)
+    stats.welch_half_width(std_a, n_a, std_b, n_b) # half-width of the 95% interval of mean_a - mean_b
     stats.paired_comparison(vanilla, variant)      # seed by seed: Wilcoxon signed-rank test and
                                                    # the 95% interval of the median difference
 
@@ -27,6 +28,19 @@ def t_interval(values, confidence: float = 0.95) -> tuple[float, float]:
         return float(values.mean()), math.nan
     sem = values.std(ddof=1) / math.sqrt(len(values))
     return float(values.mean()), float(scipy.stats.t.ppf(0.5 + confidence / 2, len(values) - 1) * sem)
+
+
+def welch_half_width(std_a, n_a: int, std_b, n_b: int, confidence: float = 0.95) -> float:
+    """Half-width of Welch's interval for a difference of two means, from each sample's std
+    (ddof=1) and size: t(df) x sqrt(s_a^2/n_a + s_b^2/n_b), df by Welch-Satterthwaite. NaN when
+    either sample has fewer than two values; 0 when both have no spread."""
+    if n_a < 2 or n_b < 2 or std_a is None or std_b is None:
+        return math.nan
+    va, vb = std_a**2 / n_a, std_b**2 / n_b
+    if va + vb == 0:
+        return 0.0
+    df = (va + vb) ** 2 / (va**2 / (n_a - 1) + vb**2 / (n_b - 1))
+    return float(scipy.stats.t.ppf(0.5 + confidence / 2, df) * math.sqrt(va + vb))
 
 
 def signed_rank_null(n: int) -> np.ndarray:

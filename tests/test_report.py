@@ -7,6 +7,7 @@ import os
 import matplotlib.colors
 import numpy as np
 import pytest
+import scipy.stats
 from torch.utils.tensorboard import SummaryWriter
 
 from cleancrit import dose as dose_mod
@@ -112,6 +113,15 @@ def test_tables_from_known_values(known_runs, tmp_path):
     assert crit["return_at_halfway"]["mean"] == 55.0  # 50, 60
     assert crit["halfway_change_pct"] == 100.0  # (55 - 27.5) / 27.5
     assert crit["final_change_pct"] == pytest.approx(100 * 17.5 / 52.5)
+    # the intervals' oracle: scipy's Welch test of the seeds' values, in percent of vanilla's mean
+    for key, values, reference in (
+        ("final_change", ([60, 80], [45, 60]), 52.5),
+        ("halfway_change", ([50, 60], [25, 30]), 27.5),
+    ):
+        low, high = scipy.stats.ttest_ind(*values, equal_var=False).confidence_interval(0.95)
+        pct, half = crit[f"{key}_pct"], crit[f"{key}_ci95_pct"]
+        assert (pct - half, pct + half) == (pytest.approx(100 * low / reference), pytest.approx(100 * high / reference))
+    assert vanilla["halfway_change_ci95_pct"] is None
     (c,) = numbers["comparisons"]
     assert c["threshold"] == 52.5  # the lower converged score: vanilla's
     # rolling-2 returns reach 52.5 at step 700 (seed 1: (60+60)/2) and 500 (seed 2: (50+70)/2)
@@ -128,8 +138,8 @@ def test_tables_from_known_values(known_runs, tmp_path):
 
     md = (out / "report.md").read_text()
     assert (
-        "| ppo | Env-v0 | motif+criticality | 2 (2) | 1000 ± 0 (n=2) | 70.0 ± 14.1 (n=2) | +33.3% | 55.0 ± 7.1 (n=2) | +100.0% |"  # noqa: E501
-        in md
+        "| ppo | Env-v0 | motif+criticality | 2 (2) | 1000 ± 0 (n=2) | 70.0 ± 14.1 (n=2) | +33.3% [-77.2, +143.9] | "
+        "55.0 ± 7.1 (n=2) | +100.0% [-25.8, +225.8] |" in md
     )
     assert (
         "| ppo | Env-v0 | motif+criticality | 52.5 | 600 ± 141 (n=2) | 1000 (n=1/2) | 60.0 ± 14.1 (n=2) | 100.0 (n=1/2) |"  # noqa: E501

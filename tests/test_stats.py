@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.stats
 
 from cleancrit import stats
 
@@ -88,3 +89,18 @@ def test_probability_of_improvement_by_hand():
     assert one_sided == {"estimate": 1.0, "low": 1.0, "high": 1.0}  # no resample can change the order
     with pytest.raises(ValueError):
         stats.probability_of_improvement([[1.0]], [[1.0], [2.0]])
+
+
+@pytest.mark.parametrize(
+    "a, b", [([60.0, 80.0, 75.0, 90.0, 71.0], [45.0, 60.0, 52.0, 58.0, 49.0]), ([50.0, 60.0], [1.0, 2.0, 9.0])]
+)
+def test_welch_half_width_matches_scipys_welch_test(a, b):
+    # the oracle: scipy's Welch t-test (equal_var=False) and its interval for mean(a) - mean(b)
+    low, high = scipy.stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    half = stats.welch_half_width(np.std(a, ddof=1), len(a), np.std(b, ddof=1), len(b))
+    assert (np.mean(a) - np.mean(b) - half, np.mean(a) - np.mean(b) + half) == (pytest.approx(low), pytest.approx(high))
+
+
+def test_welch_half_width_needs_two_values_a_side():
+    assert np.isnan(stats.welch_half_width(1.0, 1, 2.0, 5)) and np.isnan(stats.welch_half_width(None, 3, 2.0, 5))
+    assert stats.welch_half_width(0.0, 3, 0.0, 4) == 0.0
