@@ -193,8 +193,8 @@ def test_eval_return_tag(tmp_path):
 
 
 def test_a_setting_newer_than_a_run_counts_as_the_value_it_trained_with(known_runs, tmp_path):
-    # seed 1 predates --recurrent-lr-scale (trained at 1.0, cli.ADDED_SETTINGS); seed 2 has it at 1.0,
-    # seed 3 of another exp at 0.1: only that group's configs differ
+    # each exp's seed 1 predates --recurrent-lr-scale (trained at 1.0, cli.ADDED_SETTINGS); vanilla's
+    # seed 2 has it at 1.0, td3_slow's at 0.1: only td3_slow's configs differ
     for name, config in (
         ("Env-v0__td3_vanilla__1__1", {}),
         ("Env-v0__td3_vanilla__2__1", {"recurrent_lr_scale": 1.0}),
