@@ -9,7 +9,8 @@
 #   bash benchmarks/learning/fig8.sh [ALGOS] [SEEDS]          # default "vpg ddpg td3 sac" 1-5
 #   python -m cleancrit.report runs/ --include "InvertedPendulum-v5__vpg_*_fig8*" --baseline vpg_vanilla_fig8 \
 #       --out report/fig8_vpg   # --baseline: the 0.01 dose's exp name has no vanilla of its own
-#   python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_*_fig8*" --record   # and sac_, ddpg_
+#   python benchmarks/tables/stability.py "runs/InvertedPendulum-v5__td3_*_fig8*" --record   # and sac_, ddpg_, vpg_
+#   python benchmarks/tables/fig8.py   # the 50% change from the runs on disk and the recorded ones
 #
 # Exp names: <algo>_<variant>_fig8, the 0.01 dose <algo>_motif+criticality_fig8_d0.01.
 set -euo pipefail

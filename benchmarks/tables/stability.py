@@ -102,7 +102,10 @@ def cell(value) -> str:
     return f"{value:.0f}" if known(value) else ""
 
 
-def main(args: Args) -> int:
+def collect(args: Args) -> tuple[dict, set, set]:
+    """The rows of the runs matching `args.pattern`, keyed by run_key: the runs on disk, and the
+    recorded rows of those no longer on disk; the keys of the rows from disk; the keys of the
+    finished runs (recorded ones are)."""
     on_disk, finished = {}, {}
     for path in sorted(glob.glob(args.pattern)):
         run = report.load_run(path) if os.path.isdir(path) else None
@@ -120,6 +123,11 @@ def main(args: Args) -> int:
     for key, row in recorded.items():  # a run on disk replaces its row
         if key not in rows and fnmatch.fnmatch(key + "__0", name_glob):
             rows[key] = row
+    return rows, set(on_disk), set(rows) - (set(on_disk) - set(finished))
+
+
+def main(args: Args) -> int:
+    rows, on_disk, _ = collect(args)
     print(
         f"| run | steps | first mean-{args.window} >= {args.high:g} | lowest after | longest below {args.low:g} "
         f"(steps) | holds (< {args.long} steps below) | mean-{args.window} at 50% | final |\n|-|-|-|-|-|-|-|-|"
