@@ -43,7 +43,8 @@ def table(rows: list[dict]) -> str:
     for row in rows:
         groups[(row["env_id"], *split_exp_name(row["exp_name"]))].append(row)
     lines = [
-        "| env | algo | variant | seeds | mean-20 at 50% | change at 50% [95%] | final | change at the end [95%] |",
+        "| env | algo | variant | seeds | mean-20 at 50% (± std) | change at 50% [95%] | final (± std) "
+        "| change at the end [95%] |",
         "|-|-|-|-|-|-|-|-|",
     ]
     order = sorted(groups, key=lambda k: (k[0], k[1], k[2] != "vanilla_fig8", k[2]))
