@@ -52,13 +52,11 @@ def table(rows: list[dict]) -> str:
         members = groups[(env_id, algo, variant)]
         half = report.summary([r["half"] for r in members])
         final = report.summary([r["final"] for r in members])
-        vanilla = groups.get((env_id, algo, "vanilla_fig8"))
-        changes = []
-        for stat, key in ((half, "half"), (final, "final")):
-            if vanilla is None or variant == "vanilla_fig8":
-                changes.append("")
-            else:
-                changes.append(report.fmt_pct(*report.change_against(stat, report.summary([r[key] for r in vanilla]))))
+        vanilla = groups.get((env_id, algo, "vanilla_fig8")) if variant != "vanilla_fig8" else None
+        changes = [
+            report.fmt_pct(*report.change_against(stat, report.summary([r[key] for r in vanilla]))) if vanilla else ""
+            for stat, key in ((half, "half"), (final, "final"))
+        ]
         seeds = ",".join(str(int(r["seed"])) for r in sorted(members, key=lambda r: r["seed"]))
         lines.append(
             f"| {env_id} | {algo} | {variant} | {seeds} | {report.fmt(half)} | {changes[0]} | "
