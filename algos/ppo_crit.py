@@ -370,11 +370,12 @@ def log_diagnostics(writer, agent, args, step, rollout=None):
 
 
 class Policy:
-    """The deterministic actor for cleancrit.evaluate: the mean action (Box) or the argmax
-    (Discrete); the state is the actor core's hidden state."""
+    """The actor for cleancrit.evaluate: deterministic, the mean action (Box) or the argmax
+    (Discrete); else sampled from the policy's distribution, as in training. The state is the
+    actor core's hidden state."""
 
-    def __init__(self, agent: Agent, args: Args):
-        self.agent, self.memory = agent, args.memory
+    def __init__(self, agent: Agent, args: Args, deterministic: bool = True):
+        self.agent, self.memory, self.deterministic = agent, args.memory, deterministic
 
     def initial_state(self, num_envs: int) -> torch.Tensor:
         return torch.zeros(num_envs, self.agent.actor_core.hidden_size)
@@ -383,16 +384,18 @@ class Policy:
     def act(self, obs: torch.Tensor, state: torch.Tensor, starts: torch.Tensor):
         starts = starts if self.memory else torch.ones_like(starts)
         s_a, state = self.agent.features(self.agent.actor_core, self.agent.encoder(obs[None]), state, starts[None])
+        if not self.deterministic:
+            return self.agent.dist(s_a[0]).sample().numpy(), state
         out = self.agent.actor_head(s_a[0])
         return (out.argmax(-1) if self.agent.discrete else out).numpy(), state
 
 
-def load_policy(checkpoint: dict, envs) -> Policy:
+def load_policy(checkpoint: dict, envs, deterministic: bool = True) -> Policy:
     """cleancrit.evaluate's contract: the agent of a checkpoint (or model.pt), on the CPU."""
     args = cli.args_from_dict(Args, cli.saved_settings("ppo", checkpoint["args"]))
     agent = Agent(envs.single_observation_space.shape, envs.single_action_space, args)
     agent.load_state_dict(checkpoint["models"]["agent"])
-    return Policy(agent.eval(), args)
+    return Policy(agent.eval(), args, deterministic)
 
 
 def make_optimizer(agent: Agent, args: Args) -> torch.optim.Adam:

@@ -20,7 +20,7 @@ checkpoint (exit code 143/130). --resume re-creates and resets the envs, so epis
 restart: the actor's state, the previous action and the start flags are re-initialised (the
 replay stream goes on with an episode start); the same TensorBoard series continues.
 ``load_policy`` is the contract of ``python -m cleancrit.evaluate`` (the actor's deterministic
-action).
+action, or its draw with ``--sampled``).
 """
 
 from __future__ import annotations
@@ -288,12 +288,12 @@ def log_diagnostics(writer, actor, args, step, x, starts):
 
 
 class Policy:
-    """The deterministic actor for cleancrit.evaluate. The state is (the actor core's hidden
-    state, the previous action): the core reads [obs, previous action] with --prev-action (and
-    memory); both are zeroed where an episode starts."""
+    """The actor for cleancrit.evaluate: deterministic, or sampled as in training (the squashed Gaussian's draw).
+    The state is (the actor core's hidden state, the previous action): the core reads [obs,
+    previous action] with --prev-action (and memory); both are zeroed where an episode starts."""
 
-    def __init__(self, actor: Actor, args: Args):
-        self.actor, self.args = actor, args
+    def __init__(self, actor: Actor, args: Args, deterministic: bool = True):
+        self.actor, self.args, self.deterministic = actor, args, deterministic
 
     def initial_state(self, num_envs: int):
         device = self.actor.scale.device
@@ -310,18 +310,18 @@ class Policy:
         reset = starts if self.args.memory else torch.ones_like(starts)
         core_out = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
         s, h = core_out.states, core_out.last
-        action = self.actor.deterministic(s[0])
+        action = self.actor.deterministic(s[0]) if self.deterministic else self.actor(s[0])[0]
         return action.cpu().numpy(), (h, action)
 
 
-def load_policy(checkpoint: dict, envs) -> Policy:
+def load_policy(checkpoint: dict, envs, deterministic: bool = True) -> Policy:
     """cleancrit.evaluate's contract: the actor of a checkpoint (or model.pt), on the CPU."""
     args = cli.args_from_dict(Args, cli.saved_settings("sac", checkpoint["args"]))
     act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
     in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
     actor = Actor(in_dim, act_space, args)
     actor.load_state_dict(checkpoint["models"]["actor"])
-    return Policy(actor.eval(), args)
+    return Policy(actor.eval(), args, deterministic)
 
 
 def train(args: Args, resume: dict | None = None):

@@ -266,12 +266,12 @@ def log_diagnostics(writer, actor, args, step, x, starts):
 
 
 class Policy:
-    """The deterministic actor for cleancrit.evaluate. The state is (the actor core's hidden
-    state, the previous action): the core reads [obs, previous action] with --prev-action (and
-    memory); both are zeroed where an episode starts."""
+    """The actor for cleancrit.evaluate: deterministic, or sampled as in training (with the exploration noise).
+    The state is (the actor core's hidden state, the previous action): the core reads [obs,
+    previous action] with --prev-action (and memory); both are zeroed where an episode starts."""
 
-    def __init__(self, actor: Actor, args: Args):
-        self.actor, self.args = actor, args
+    def __init__(self, actor: Actor, args: Args, deterministic: bool = True):
+        self.actor, self.args, self.deterministic = actor, args, deterministic
 
     def initial_state(self, num_envs: int):
         device = self.actor.scale.device
@@ -288,18 +288,21 @@ class Policy:
         reset = starts if self.args.memory else torch.ones_like(starts)
         core_out = self.actor.core(core_input(obs, prev_action, self.args)[None], h, reset[None])
         s, h = core_out.states, core_out.last
-        action = self.actor(s[0])  # no exploration noise
+        action = self.actor(s[0])
+        if not self.deterministic:
+            action += torch.randn_like(action) * self.actor.scale * self.args.exploration_noise
+            action = action.clamp(self.actor.center - self.actor.scale, self.actor.center + self.actor.scale)
         return action.cpu().numpy(), (h, action)
 
 
-def load_policy(checkpoint: dict, envs) -> Policy:
+def load_policy(checkpoint: dict, envs, deterministic: bool = True) -> Policy:
     """cleancrit.evaluate's contract: the actor of a checkpoint (or model.pt), on the CPU."""
     args = cli.args_from_dict(Args, cli.saved_settings("td3", checkpoint["args"]))
     act_space = envs.unwrapped.single_action_space  # the env's bounds, as in training
     in_dim = envs.single_observation_space.shape[0] + (act_space.shape[0] if reads_prev_action(args) else 0)
     actor = Actor(in_dim, act_space, args)
     actor.load_state_dict(checkpoint["models"]["actor"])
-    return Policy(actor.eval(), args)
+    return Policy(actor.eval(), args, deterministic)
 
 
 def train(args: Args, resume: dict | None = None):

@@ -1,15 +1,17 @@
-"""Deterministic evaluation of a saved agent, for every algorithm in algos/.
+"""Evaluation of a saved agent, for every algorithm in algos/.
 
-    python -m cleancrit.evaluate runs/<run_name> [--episodes 10] [--seed S] [--capture-video]
+    python -m cleancrit.evaluate runs/<run_name> [--episodes 10] [--seed S] [--sampled] [--capture-video]
 
 Reads ``config.json`` (its ``"algo"``, e.g. ``"ppo"``), imports ``algos/<algo>_crit.py`` by
 path, loads the run's latest checkpoint (``checkpoint.pt``, else ``checkpoint.prev.pt``, else
 the final ``model.pt``) and plays ``--episodes`` episodes in one env built with the run's env
 settings (``env_id``, ``max_episode_steps``, ``flicker_p``, ``obs_noise_std``,
 ``sensor_dropout_p`` from config.json), without reward normalisation and with the saved
-observation normalisation frozen. Prints the mean +- std (population std) of the raw episodic
-returns and writes them, with each episode's return and length and the return's make-up per
-step (``play``'s tally: the env's ``reward_*`` terms, the action size, the terminations), to
+observation normalisation frozen, with the deterministic actor (``--sampled``: the actor as it
+acts in training, its noise drawn from torch's RNG seeded with the env seed, so a rerun gives
+the same numbers). Prints the mean +- std (population std) of the raw episodic returns and
+writes them, with each episode's return and length and the return's make-up per step
+(``play``'s tally: the env's ``reward_*`` terms, the action size, the terminations), to
 ``runs/<run_name>/eval.json``.
 ``--capture-video`` records to ``runs/<run_name>/eval/videos`` (gymnasium's RecordVideo, which
 needs moviepy; it records episodes 0, 1, 8, 27, ...; without a display MuJoCo is told to render
@@ -17,7 +19,7 @@ through EGL, ``MUJOCO_GL=egl``, unless MUJOCO_GL is set).
 
 The contract every ``algos/<algo>_crit.py`` provides::
 
-    def load_policy(checkpoint: dict, envs) -> policy
+    def load_policy(checkpoint: dict, envs, deterministic: bool = True) -> policy
 
 ``checkpoint`` is the dict the algorithm saved (it has ``"args"``, the run's
 ``dataclasses.asdict(args)``, and the networks); ``envs`` is the evaluation vector env (for
@@ -30,7 +32,8 @@ policy has
     policy.act(obs: torch.Tensor [num_envs, *obs_shape] float32, state,
                starts: torch.Tensor [num_envs] float32, 1.0 where an episode begins at this
                step) -> (actions: np.ndarray for envs.step, new state)
-        the deterministic action (the mean for Box actions, the argmax for Discrete), with
+        the deterministic action (the mean for Box actions, the argmax for Discrete), or with
+        ``deterministic=False`` the action drawn as in training (from torch's global RNG), with
         the state reset wherever ``starts`` is 1; no gradients needed.
 """
 
@@ -186,11 +189,13 @@ def eval_seed(config: dict, seed: int | None = None) -> int:
 
 
 @contextlib.contextmanager
-def opened_run(run_dir: str, seed: int | None = None, capture_video: bool = False, algo: str | None = None):
+def opened_run(
+    run_dir: str, seed: int | None = None, capture_video: bool = False, algo: str | None = None, sampled: bool = False
+):
     """(config, checkpoint, evaluation env, policy) of a saved run, the env closed on exit: the
     env with the run's settings and its observation statistics frozen, reset with
-    :func:`eval_seed`. ValueError if ``run_dir`` is not a run directory, or not one of ``algo``
-    when given."""
+    :func:`eval_seed`; the policy deterministic unless ``sampled``. ValueError if ``run_dir``
+    is not a run directory, or not one of ``algo`` when given."""
     config_path = os.path.join(run_dir, "config.json")
     if not os.path.exists(config_path):
         raise ValueError(f"{run_dir}: no config.json (not a run directory?)")
@@ -204,18 +209,21 @@ def opened_run(run_dir: str, seed: int | None = None, capture_video: bool = Fals
     ckpt = load_agent_state(run_dir)
     envs = make_eval_env(config, saved_obs_rms(ckpt), eval_seed(config, seed), run_dir, capture_video)
     try:
-        yield config, ckpt, envs, module.load_policy(ckpt, envs)
+        yield config, ckpt, envs, module.load_policy(ckpt, envs, deterministic=not sampled)
     finally:
         envs.close()
 
 
-def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False) -> dict:
-    """Play ``episodes`` deterministic episodes; write and return the eval.json record."""
+def evaluate(
+    run_dir: str, episodes: int = 10, seed: int | None = None, capture_video: bool = False, sampled: bool = False
+) -> dict:
+    """Play ``episodes`` episodes, deterministic unless ``sampled``; write and return the eval.json record."""
     run_dir = os.path.normpath(run_dir)
     if episodes <= 0:
         raise ValueError(f"--episodes must be > 0, got {episodes}")
-    with opened_run(run_dir, seed, capture_video) as (config, ckpt, envs, policy):
+    with opened_run(run_dir, seed, capture_video, sampled=sampled) as (config, ckpt, envs, policy):
         seed = eval_seed(config, seed)
+        torch.manual_seed(seed)  # the sampled actor's noise
         start, tally = time.time(), {}
         returns, lengths = play(policy, envs, episodes, seed, tally)
     record = {
@@ -224,7 +232,7 @@ def evaluate(run_dir: str, episodes: int = 10, seed: int | None = None, capture_
         "global_step": ckpt.get("global_step"),
         "episodes": episodes,
         "seed": seed,
-        "deterministic": True,
+        "deterministic": not sampled,
         "mean_return": float(np.mean(returns)),
         "std_return": float(np.std(returns)),
         "returns": returns,
@@ -244,17 +252,19 @@ def main(argv=None):
     p.add_argument("run_dir", help="runs/<run_name>")
     p.add_argument("--episodes", type=int, default=10, help="episodes to play (default 10)")
     p.add_argument("--seed", type=int, default=None, help="env seed (default: the run's seed + 10000)")
+    p.add_argument("--sampled", action="store_true", help="act as in training (noise drawn), not deterministically")
     p.add_argument("--capture-video", action="store_true", help="record to <run_dir>/eval/videos")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     a = p.parse_args(argv)
     torch.set_num_threads(a.threads)
     try:
-        r = evaluate(a.run_dir, a.episodes, a.seed, a.capture_video)
+        r = evaluate(a.run_dir, a.episodes, a.seed, a.capture_video, a.sampled)
     except (ValueError, FloatingPointError, gym.error.DependencyNotInstalled) as e:
         sys.exit(f"evaluate: error: {e}")
     print(
         f"{a.run_dir} ({r['algo']}, {r['checkpoint']}, step {r['global_step']}): return "
-        f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} deterministic episodes "
+        f"{r['mean_return']:.2f} +- {r['std_return']:.2f} over {r['episodes']} "
+        f"{'deterministic' if r['deterministic'] else 'sampled'} episodes "
         f"(seed {r['seed']}); wrote {os.path.join(os.path.normpath(a.run_dir), 'eval.json')}"
     )
     parts = ", ".join(f"{k.removeprefix('reward_')} {v:.3f}" for k, v in r["per_step"].items())

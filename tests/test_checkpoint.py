@@ -322,6 +322,25 @@ def test_evaluate_writes_eval_json(finished_run, tmp_path):
         evaluate_main([str(run_dir)])
 
 
+def assert_sampled_mode(run_dir):
+    """The sampled actor draws: 20 actions from one observation and state are not all the same,
+    while the deterministic actor's are; evaluate(sampled=True) seeds its draws from the env
+    seed, so it repeats its returns."""
+    for sampled in (False, True):
+        with opened_run(run_dir, sampled=sampled) as (_, _, envs, policy):
+            obs = torch.as_tensor(envs.reset(seed=0)[0], dtype=torch.float32)
+            state = policy.initial_state(1)
+            actions = [policy.act(obs, state, torch.ones(1))[0] for _ in range(20)]
+        assert any((a != actions[0]).any() for a in actions) == sampled, sampled
+    record = evaluate(run_dir, episodes=2, sampled=True)
+    assert not record["deterministic"]
+    assert evaluate(run_dir, episodes=2, sampled=True)["returns"] == record["returns"]
+
+
+def test_evaluate_sampled(finished_run, tmp_path):
+    assert_sampled_mode(str(shutil.copytree(finished_run, tmp_path / "run")))
+
+
 def test_opened_run_refuses_another_algo(finished_run, tmp_path):
     """A PPO-only tool (the policy-step and memory-probe tables) asked to open a TD3 run says so."""
     run_dir = shutil.copytree(finished_run, tmp_path / "run")

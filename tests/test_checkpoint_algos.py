@@ -24,7 +24,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from cleancrit import checkpoint as ck
 from cleancrit.evaluate import evaluate
-from tests.test_checkpoint import the_run, wait_until
+from tests.test_checkpoint import assert_sampled_mode, the_run, wait_until
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=ROOT)  # PYTHONPATH: tests.faulty_envs
@@ -350,6 +350,11 @@ def test_evaluate_writes_eval_json(tmp_path, finished, algo):
             os.remove(os.path.join(run_dir, name))
         again = evaluate(run_dir, episodes=2)
         assert again["checkpoint"] == "model.pt" and again["returns"] == record["returns"]
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_evaluate_sampled(tmp_path, finished, algo):
+    assert_sampled_mode(str(shutil.copytree(finished(algo), tmp_path / "run")))
 
 
 @pytest.mark.parametrize("algo", ["ppo", *ALGOS])
