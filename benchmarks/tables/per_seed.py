@@ -2,11 +2,12 @@
 
     python benchmarks/tables/per_seed.py "runs/InvertedPendulum-v5__sac_*_fig8*"
 
-Per run: the highest training mean of the last `window` episodes at any episode end, the best
-single episode, the best and the last deterministic evaluation (charts/eval_return), and the first
-and last logged value of each criticality diagnostic in `tags` (a NaN is skipped, as in
-cleancrit.report's spectral table). Then, per experiment name, the range of each column over its
-seeds. Only runs on disk: benchmarks/recorded_offpolicy.csv keeps the Fig. 8 statistic, not these.
+Per run: its last step (so an unfinished run shows how far it is), the highest training mean of
+the last `window` episodes at any episode end, the best single episode, the best and the last
+deterministic evaluation (charts/eval_return), and the first and last logged value of each
+criticality diagnostic in `tags` (a NaN is skipped, as in cleancrit.report's spectral table).
+Then, per experiment name, the range of each column over its seeds. Only runs on disk:
+benchmarks/recorded_offpolicy.csv keeps the Fig. 8 statistic, not these.
 """
 
 import collections
@@ -43,6 +44,7 @@ def figures(run: report.Run, args: Args) -> dict:
     evals = run.scalars.get(report.EVAL_RETURN_TAG)
     eval_values = evals.values if evals is not None and len(evals.values) else [np.nan]
     return {
+        "steps": float(run.last_step),
         f"peak mean-{args.window}": float(np.nanmax(rolling)) if len(rolling) else np.nan,
         "best episode": float(np.max(episodes.values)) if len(episodes.values) else np.nan,
         "best eval": float(np.max(eval_values)),
