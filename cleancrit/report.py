@@ -46,6 +46,7 @@ Definitions (also written into report.md):
 from __future__ import annotations
 
 import fnmatch
+import glob
 import json
 import math
 import os
@@ -283,6 +284,13 @@ def load_run(path: str) -> Run | None:
     )
 
 
+def load_matching(pattern: str) -> list[Run]:
+    """The runs whose directory matches a path glob (the benchmark tables' argument), in name
+    order; a directory without event files is skipped."""
+    paths = sorted(p for p in glob.glob(pattern) if os.path.isdir(p))
+    return [run for run in map(load_run, paths) if run is not None]
+
+
 def find_runs(runs_dir: str, include: str | tuple[str, ...] = "*") -> list[str]:
     """The run directories under runs_dir (those holding event files) whose name matches a glob
     of include."""
@@ -492,13 +500,19 @@ def vanilla_of(groups: list[Group], group: Group, baseline: str | None = None) -
     return candidates[0] if len(candidates) == 1 else None
 
 
+def finite_ends(values) -> tuple[float, float]:
+    """The first and the last finite value of a logged series (a NaN such as scatter_q13's with no
+    motif pair yet is skipped); NaN, NaN when there is none."""
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return (float(values[0]), float(values[-1])) if len(values) else (math.nan, math.nan)
+
+
 def first_last(g: Group, tag: str) -> dict:
-    """Summaries over the group's seeds of the first and the last finite logged value of ``tag``
-    (a NaN such as scatter_q13's with no motif pair yet is skipped)."""
-    series = [r.scalars[tag].values for r in g.runs if tag in r.scalars]
-    series = [v[np.isfinite(v)] for v in series]
-    series = [v for v in series if len(v)]
-    return {"first": summary([v[0] for v in series]), "last": summary([v[-1] for v in series])}
+    """Summaries over the group's seeds of finite_ends of ``tag``."""
+    ends = [finite_ends(r.scalars[tag].values) for r in g.runs if tag in r.scalars]
+    ends = [e for e in ends if not math.isnan(e[0])]
+    return {"first": summary([e[0] for e in ends]), "last": summary([e[1] for e in ends])}
 
 
 def tables(groups: list[Group], args: Args, notes: list[str]) -> dict:

@@ -246,6 +246,15 @@ def test_include_reads_the_runs_any_glob_matches(known_runs, capsys):
     assert "matching 'Other-*' or '*__sac_*'" in capsys.readouterr().err
 
 
+def test_load_matching_reads_the_run_directories_a_path_glob_matches(known_runs):
+    os.makedirs(os.path.join(known_runs, "Env-v0__ppo_vanilla__3__1"))  # no event file yet
+    open(os.path.join(known_runs, "Env-v0__ppo_vanilla__4__1"), "w").close()  # a file, not a run
+    runs = report.load_matching(os.path.join(known_runs, "Env-v0__ppo_vanilla__*"))
+    assert [(r.name, r.seed) for r in runs] == [("Env-v0__ppo_vanilla__1__1", 1), ("Env-v0__ppo_vanilla__2__1", 2)]
+    assert report.finite_ends(runs[0].scalars["crit/scatter_q13"].values) == (0.5, 0.25)  # the NaN skipped
+    assert all(math.isnan(x) for x in report.finite_ends([math.nan]))
+
+
 def test_dose_response_table_and_baseline(tmp_path):
     """Two vanilla groups (the report must be told which is the baseline), a dose series with
     the shared Adam at doses 0.1 and 1, one with sgd, and an unequal-lambda group: the table's

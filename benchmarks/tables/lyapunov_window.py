@@ -5,8 +5,6 @@
 """
 
 import dataclasses
-import glob
-import os
 
 import numpy as np
 import tyro
@@ -36,14 +34,13 @@ def second_half(run: report.Run, tag: str) -> tuple[np.ndarray, np.ndarray] | No
 def main(args: Args):
     print(f"| run | {args.tag} first -> last | second-half mean | largest |value - {args.target:g}| there | points |")
     print("|-|-|-|-|-|")
-    for d in sorted(glob.glob(args.pattern)):
-        run = report.load_run(d) if os.path.isdir(d) else None
-        read = None if run is None else second_half(run, args.tag)
+    for run in report.load_matching(args.pattern):
+        read = second_half(run, args.tag)
         if read is None:
             continue
         values, half = read
         print(
-            f"| {os.path.basename(d)} | {values[0]:+.3f} -> {values[-1]:+.3f} | {half.mean():+.3f} | "
+            f"| {run.name} | {values[0]:+.3f} -> {values[-1]:+.3f} | {half.mean():+.3f} | "
             f"{np.abs(half - args.target).max():.3f} | {len(half)} |"
         )
 

@@ -5,15 +5,13 @@
 Per run: its last step (so an unfinished run shows how far it is), the highest training mean of
 the last `window` episodes at any episode end, the best single episode, the best and the last
 deterministic evaluation (charts/eval_return), and the first and last logged value of each
-criticality diagnostic in `tags` (a NaN is skipped, as in cleancrit.report's spectral table).
+criticality diagnostic in `tags` (report.finite_ends: a NaN is skipped).
 Then, per experiment name, the range of each column over its seeds. Only runs on disk:
 benchmarks/recorded_offpolicy.csv keeps the Fig. 8 statistic, not these.
 """
 
 import collections
 import dataclasses
-import glob
-import os
 
 import numpy as np
 import tyro
@@ -31,12 +29,6 @@ class Args:
     """diagnostics shown as first -> last"""
 
 
-def first_last(series: report.Series | None) -> tuple[float, float]:
-    values = np.asarray(series.values if series is not None else [], dtype=float)
-    values = values[np.isfinite(values)]
-    return (float(values[0]), float(values[-1])) if len(values) else (np.nan, np.nan)
-
-
 def figures(run: report.Run, args: Args) -> dict:
     """One run's columns: name -> a number, or a (first, last) pair for a diagnostic."""
     episodes = run.scalars[report.RETURN_TAG]
@@ -49,7 +41,10 @@ def figures(run: report.Run, args: Args) -> dict:
         "best episode": float(np.max(episodes.values)) if len(episodes.values) else np.nan,
         "best eval": float(np.max(eval_values)),
         "last eval": float(eval_values[-1]),
-        **{tag.removeprefix("crit/"): first_last(run.scalars.get(tag)) for tag in args.tags},
+        **{
+            tag.removeprefix("crit/"): report.finite_ends(run.scalars[tag].values if tag in run.scalars else [])
+            for tag in args.tags
+        },
     }
 
 
@@ -92,11 +87,8 @@ def table(rows: dict[str, dict]) -> str:
 
 
 def main(args: Args) -> int:
-    rows = {}
-    for path in sorted(glob.glob(args.pattern)):
-        run = report.load_run(path) if os.path.isdir(path) else None
-        if run is not None and report.RETURN_TAG in run.scalars:
-            rows[run.name] = figures(run, args)
+    runs = [run for run in report.load_matching(args.pattern) if report.RETURN_TAG in run.scalars]
+    rows = {run.name: figures(run, args) for run in runs}
     if not rows:
         print(f"error: no run directory with episodic returns matches {args.pattern!r}")
         return 2

@@ -8,8 +8,6 @@ A span is [edge, next edge) in environment steps; a tag a run does not log is le
 """
 
 import dataclasses
-import glob
-import os
 
 import numpy as np
 import tyro
@@ -49,17 +47,14 @@ def main(args: Args):
     spans = [f"{lo // 1000}k-{hi // 1000}k" for lo, hi in zip(args.edges[:-1], args.edges[1:])]
     print(f"| run | {' | '.join(args.tags)} |\n|-|{'-|' * len(args.tags)}")
     print(f"| (spans: {' / '.join(spans)}) |{' |' * len(args.tags)}")
-    for d in sorted(glob.glob(args.pattern)):
-        run = report.load_run(d) if os.path.isdir(d) else None
-        if run is None:
-            continue
+    for run in report.load_matching(args.pattern):
         cells = []
         for tag in args.tags:
             if tag not in run.scalars:
                 cells.append("")
                 continue
             cells.append(" / ".join(f"{m:.3g}" for m in span_means(run.scalars[tag], args.edges)))
-        print(f"| {os.path.basename(d)} | {' | '.join(cells)} |")
+        print(f"| {run.name} | {' | '.join(cells)} |")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ whose run name matches the pattern stand in for run directories no longer on dis
 
 import dataclasses
 import fnmatch
-import glob
 import math
 import os
 import sys
@@ -107,9 +106,8 @@ def collect(args: Args) -> tuple[dict, set, set]:
     recorded rows of those no longer on disk; the keys of the rows from disk; the keys of the
     finished runs (recorded ones are)."""
     on_disk, finished = {}, {}
-    for path in sorted(glob.glob(args.pattern)):
-        run = report.load_run(path) if os.path.isdir(path) else None
-        if run is None or report.RETURN_TAG not in run.scalars:
+    for run in report.load_matching(args.pattern):
+        if report.RETURN_TAG not in run.scalars:
             continue
         row = figures(run, args)
         on_disk[run_key(row)] = row

@@ -11,8 +11,6 @@ latest evaluation at or before it and the mean of the last `window` episodes fin
 """
 
 import dataclasses
-import glob
-import os
 
 import numpy as np
 import tyro
@@ -47,14 +45,11 @@ def main(args: Args):
         f"return (best) | SPS | p4 p5 p9 p10 (first -> last) | mean violation (first -> last, ratio) | "
         f"rho(I+W) last | Lyapunov last |\n|-|-|-|-|-|-|-|-|"
     )
-    for d in sorted(glob.glob(args.pattern)):
-        run = report.load_run(d) if os.path.isdir(d) else None
-        if run is None:
-            continue
+    for run in report.load_matching(args.pattern):
         tags = set(run.scalars)
         needed = {"charts/episodic_return", "charts/SPS", "crit/mean_violation", "crit/rho_I_plus_dtW"}
         if not needed <= tags:
-            print(f"| {os.path.basename(d)} | missing tags: {', '.join(sorted(needed - tags))} | | | | | | |")
+            print(f"| {run.name} | missing tags: {', '.join(sorted(needed - tags))} | | | | | | |")
             continue
         rets = run.scalars["charts/episodic_return"]
         hit = steps_to(rets, args.threshold, args.window)
@@ -99,7 +94,7 @@ def main(args: Args):
                     f"mean-{args.window} {'n/a' if np.isnan(m) else f'{m:.1f}'} |"
                 )
         print(
-            f"| {os.path.basename(d)} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
+            f"| {run.name} | {hit if hit is not None else 'not reached'} | {final:.1f} ({best:.1f}) | "
             f"{sps:.0f} | {props} | {viol} | {rho:.3f} | {lyap:.3f} |{success}{evals}{at}"
         )
 
