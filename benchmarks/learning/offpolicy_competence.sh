@@ -7,6 +7,7 @@
 #
 #   bash benchmarks/learning/offpolicy_competence.sh [ALGOS] [SEEDS]   # default "td3 sac" 1-3
 #   python -m cleancrit.report runs/ --include "*HalfCheetah*__*_competence*" "*HalfCheetah*__*_mlp_reference*" --out report/competence
+#   python benchmarks/tables/competence.py [--record]   # the table and its verdicts; per-seed rows
 #
 # Exp names: <algo>_vanilla_competence, <algo>_vanilla_competence_nomem, <algo>_mlp_reference.
 set -euo pipefail

@@ -157,6 +157,15 @@ def aggregate(rows: dict, episodes: int, reps: int = 2000) -> list[str]:
     return lines
 
 
+def above_outside_spread(values, others) -> str:
+    """ "yes" when the mean - std of ``values`` is above the mean + std of ``others`` (sample std,
+    finite values), "no" when not, "-" with fewer than two of either."""
+    a, b = (np.array([x for x in v if np.isfinite(x)]) for v in (values, others))
+    if len(a) < 2 or len(b) < 2:
+        return "-"
+    return "yes" if a.mean() - a.std(ddof=1) > b.mean() + b.std(ddof=1) else "no"
+
+
 def memory_table(rows: dict) -> list[str]:
     """Per masked task: recurrent and memoryless last-100 (mean +- std), the per-seed memory
     scores against the full-state run of the same seed, and whether the two spreads separate."""
@@ -178,14 +187,10 @@ def memory_table(rows: dict) -> list[str]:
             f"{(rec[s] - mem[s]) / (full[s] - mem[s]):.2f}" if full[s] > mem[s] else "n/a"
             for s in sorted(rec.keys() & mem.keys() & full.keys())
         ]
-        r, m = (np.array([x for x in d.values() if np.isfinite(x)]) for d in (rec, mem))
-        separated = "-"
-        if len(r) > 1 and len(m) > 1:
-            separated = "yes" if r.mean() - r.std(ddof=1) > m.mean() + m.std(ddof=1) else "no"
         lines.append(
-            f"| {env} | {mean_std(r)} | {mean_std(m)} | {mean_std(full.values())} | "
+            f"| {env} | {mean_std(rec.values())} | {mean_std(mem.values())} | {mean_std(full.values())} | "
             + (" / ".join(scores) or "-")
-            + f" | {separated} |"
+            + f" | {above_outside_spread(rec.values(), mem.values())} |"
         )
     return lines
 
