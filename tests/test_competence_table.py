@@ -52,10 +52,12 @@ def test_recorded_rows_stand_in_and_no_runs_at_all_is_an_error(tmp_path, capsys)
         ",".join(competence.FIELDS) + "\n"
         "HalfCheetah-v5,sac_vanilla_competence,1,100,200,900,300000,7000,cpu\n"
         "HalfCheetah-v5,sac_mlp_reference,1,500,800,1000,300000,2000,cpu\n"
+        "HalfCheetah-v5,sac_vanilla_competence_probe_x,1,300,,300,100000,2000,cpu\n"
     )
     args = competence.Args(runs_dir=str(tmp_path / "none"), recorded=str(csv_path))
     assert competence.main(args) == 0
     out = capsys.readouterr().out
     assert "| HalfCheetah-v5 | sac | 900 (n=1) | 1000 (n=1) | - | 100 (n=1) / 200 (n=1) |" in out
     assert "0.90 (meets 0.8" in out
+    assert "| HalfCheetah-v5 | sac_vanilla_competence_probe_x | 300 (n=1) / - / 300 (n=1) |" in out  # apart
     assert competence.main(competence.Args(runs_dir=str(tmp_path / "none"), recorded="")) == 1

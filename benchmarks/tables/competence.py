@@ -8,7 +8,8 @@ Groups per algorithm A: A_vanilla_competence (recurrent), A_vanilla_competence_n
 A_mlp_reference (benchmarks/learning/offpolicy_mlp_reference.py). Per seed: the mean-20 at 100k
 and 200k, the end (the mean of the run's last 20 training episodes) and the training seconds.
 ``--record`` appends the finished seeds that the CSV lacks to benchmarks/recorded_competence.csv,
-whose rows stand in for run directories no longer on disk.
+whose rows stand in for run directories no longer on disk; probes (exp names
+A_vanilla_competence_probe*: a flag tried beside the study) are recorded and listed apart.
 
 The verdicts, on the end return: on a full-state task the recurrent agent's share of its
 yardstick, mean over mean (the goal: 0.8 or more; "n/a" where the yardstick's mean is not
@@ -107,7 +108,12 @@ def main(args: Args) -> int:
         paths = report.find_runs(args.runs_dir, "*HalfCheetah*")
     except report.ReportError:
         paths = []
-    runs = [r for r in map(report.load_run, paths) if r is not None and r.finished and r.exp_name in names]
+    probes = tuple(f"{algo}_vanilla_competence_probe" for algo in ALGOS)  # variants beside the study
+    runs = [
+        r
+        for r in map(report.load_run, paths)
+        if r is not None and r.finished and (r.exp_name in names or r.exp_name.startswith(probes))
+    ]
     on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
     recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
     if args.record:
@@ -117,6 +123,13 @@ def main(args: Args) -> int:
         print(f"no finished competence runs under {args.runs_dir!r} or in {args.recorded!r}", file=sys.stderr)
         return 1
     print("\n".join(table(rows)))
+    others = sorted({(e, g) for e, g, _ in rows if g not in names})
+    if others:
+        print("\n| task | probe | 100k / 200k / end, mean +- std over seeds |\n|---|---|---|")
+    for env, group in others:
+        seeds = [r for (e, g, _), r in rows.items() if (e, g) == (env, group)]
+        cells = [mean_std([r[k] for r in seeds]) for k in (*(f"mean20_at_{s // 1000}k" for s in AT), "end")]
+        print(f"| {env} | {group} | " + " / ".join(cells) + " |")
     return 0
 
 
