@@ -158,8 +158,9 @@ def aggregate(rows: dict, episodes: int, reps: int = 2000) -> list[str]:
 
 
 def above_outside_spread(values, others) -> str:
-    """ "yes" when the mean - std of ``values`` is above the mean + std of ``others`` (sample std,
-    finite values), "no" when not, "-" with fewer than two of either."""
+    """Whether ``values`` sit above ``others`` outside the seed spread: "yes" when their mean - std
+    is above the others' mean + std (sample std, finite values), "no" when not, "-" with fewer
+    than two of either."""
     a, b = (np.array([x for x in v if np.isfinite(x)]) for v in (values, others))
     if len(a) < 2 or len(b) < 2:
         return "-"
