@@ -108,6 +108,16 @@ def record_new(path: str, fields: tuple, on_disk: dict, recorded: dict) -> None:
     print(f"recorded {len(new)} seeds in {path}")
 
 
+def with_recorded(on_disk: dict, path: str, fields: tuple, record: bool) -> dict:
+    """The rows of the CSV at ``path`` keyed (env_id, exp_name, seed), with the finished runs on
+    disk (``on_disk``, the same keys) over them; ``record`` first appends the on-disk rows the CSV
+    lacks to it."""
+    recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(path)}
+    if record:
+        record_new(path, fields, on_disk, recorded)
+    return recorded | on_disk  # a run on disk replaces its recorded row
+
+
 def mean_std(values) -> str:
     v = np.array([x for x in values if np.isfinite(x)])
     if not len(v):
@@ -220,10 +230,7 @@ def main(args: Args) -> int:
     loaded = [r for r in map(report.load_run, paths) if r is not None and in_study(r.exp_name)]
     runs = [r for r in loaded if r.finished]
     on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
-    recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
-    rows = recorded | on_disk  # a run on disk replaces its recorded row
-    if args.record:
-        record_new(args.recorded, FIELDS, on_disk, recorded)
+    rows = with_recorded(on_disk, args.recorded, FIELDS, args.record)
     print(
         "| task | group | seeds | last-100 mean | "
         + " | ".join(f"mean-20 at {s // 1000}k" for s in AT)

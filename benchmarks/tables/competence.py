@@ -27,7 +27,7 @@ import tyro
 from cleancrit import report
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from baselines import above_outside_spread, mean_std, read_recorded, record_new  # noqa: E402
+from baselines import above_outside_spread, mean_std, with_recorded  # noqa: E402
 from seed_intervals import cpu_name  # noqa: E402
 
 ALGOS = ("td3", "sac")
@@ -102,6 +102,17 @@ def table(rows: dict) -> list[str]:
     return lines
 
 
+def probe_table(rows: dict, study: set[str]) -> list[str]:
+    """The groups outside the study (probes), each with its mean-20 at 100k, 200k and the end."""
+    others = sorted({(e, g) for e, g, _ in rows if g not in study})
+    lines = ["", "| task | probe | 100k / 200k / end, mean +- std over seeds |", "|---|---|---|"] if others else []
+    for env, group in others:
+        seeds = [r for (e, g, _), r in rows.items() if (e, g) == (env, group)]
+        cells = [mean_std([r[k] for r in seeds]) for k in (*(f"mean20_at_{s // 1000}k" for s in AT), "end")]
+        lines.append(f"| {env} | {group} | " + " / ".join(cells) + " |")
+    return lines
+
+
 def main(args: Args) -> int:
     names = {name for algo in ALGOS for name in groups(algo).values()}
     try:
@@ -114,22 +125,13 @@ def main(args: Args) -> int:
         for r in map(report.load_run, paths)
         if r is not None and r.finished and (r.exp_name in names or r.exp_name.startswith(probes))
     ]
-    on_disk = {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}
-    recorded = {(r["env_id"], r["exp_name"], int(r["seed"])): r for r in read_recorded(args.recorded)}
-    if args.record:
-        record_new(args.recorded, FIELDS, on_disk, recorded)
-    rows = recorded | on_disk  # a run on disk replaces its recorded row
+    rows = with_recorded(
+        {(r.env_id, r.exp_name, r.seed): seed_row(r) for r in runs}, args.recorded, FIELDS, args.record
+    )
     if not rows:
         print(f"no finished competence runs under {args.runs_dir!r} or in {args.recorded!r}", file=sys.stderr)
         return 1
-    print("\n".join(table(rows)))
-    others = sorted({(e, g) for e, g, _ in rows if g not in names})
-    if others:
-        print("\n| task | probe | 100k / 200k / end, mean +- std over seeds |\n|---|---|---|")
-    for env, group in others:
-        seeds = [r for (e, g, _), r in rows.items() if (e, g) == (env, group)]
-        cells = [mean_std([r[k] for r in seeds]) for k in (*(f"mean20_at_{s // 1000}k" for s in AT), "end")]
-        print(f"| {env} | {group} | " + " / ".join(cells) + " |")
+    print("\n".join(table(rows) + probe_table(rows, names)))
     return 0
 
 
