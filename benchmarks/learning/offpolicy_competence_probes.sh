@@ -23,15 +23,15 @@ declare -A FLAGS=(
   [wlr0.1]="--recurrent-lr-scale 0.1"
   [tanhcell]="--cell tanh"
 )
-probe() {  # probe NAME: one sweep arm
+probe() {  # probe NAME FLAGS...: one sweep arm
+  local name=$1; shift
   python -m cleancrit.sweep --algos td3 --variants vanilla --seeds "$SEEDS" --total-timesteps "${STEPS:-100000}" \
     --workers 1 --threads-per-run 1 --runs-dir "${RUNS_DIR:-runs}" ${DRY_RUN:+--dry-run} \
-    --exp-suffix "_competence_probe_$1" --env-ids "${ENV_ID:-HalfCheetah-v5}" -- --preset cpu ${FLAGS[$1]}
+    --exp-suffix "_competence_probe_$name" --env-ids "${ENV_ID:-HalfCheetah-v5}" -- --preset cpu "$@"
 }
+export -f probe
+export SEEDS STEPS RUNS_DIR DRY_RUN ENV_ID
 for name in $PROBES; do
   [ -n "${FLAGS[$name]+x}" ] || { echo "unknown probe '$name' (known: ${!FLAGS[*]})" >&2; exit 2; }
 done
-export -f probe
-export SEEDS STEPS RUNS_DIR DRY_RUN ENV_ID
-export FLAGS_DEF="$(declare -p FLAGS)"
-printf '%s\n' $PROBES | xargs -P "${WORKERS:-2}" -I{} bash -c 'eval "$FLAGS_DEF"; probe "$1"' _ {}
+for name in $PROBES; do echo "$name ${FLAGS[$name]}"; done | xargs -P "${WORKERS:-2}" -L 1 bash -c 'probe "$@"' _
